@@ -1,0 +1,1 @@
+//! Exploration policies (random, frontier, learned) and the paired-dataset generator.

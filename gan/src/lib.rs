@@ -1,0 +1,1 @@
+//! CUT/QS-Attn GAN in Burn: networks, losses, training, checkpoints, map cleaning and FID.

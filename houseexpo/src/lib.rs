@@ -1,0 +1,1 @@
+//! HouseExpo floor plans: JSON model, validation, loading (file, folder, json.tar.gz) and rasterizing.

@@ -1,0 +1,1 @@
+//! map_server map files (PGM/PNG + YAML). Filled in by the foundation work.

@@ -1,0 +1,22 @@
+//! Occupancy grid maps shared by the simulator, the GAN and the mapper.
+//!
+//! * [`Grid`]: a dense 2-D raster with map_server geometry ([`GridMeta`]): cell `(ix, iy)` covers
+//!   `[origin + ix·res, origin + (ix+1)·res)` in x and likewise in y, **row 0 at the bottom**
+//!   (y up), exactly as `nav_msgs/OccupancyGrid`. Images are written top row first, so the I/O
+//!   layer flips rows.
+//! * [`Cell`]: trinary `Unknown | Free | Occupied`; [`ProbGrid`] holds occupancy probabilities
+//!   with `NaN` for never observed.
+//! * [`LogOddsGrid`]: log-odds fusion of rays (hit / miss / clamps), used by both simulator and mapper.
+//! * [`io`]: map_server PGM/PNG + YAML reading and writing; [`metrics`]: IoU, precision/recall, boundary F1.
+
+mod cell;
+mod grid;
+pub mod io;
+mod logodds;
+pub mod metrics;
+mod raycast;
+
+pub use cell::{Cell, Thresholds};
+pub use grid::{Grid, GridMeta, Pose2, ProbGrid, TrinaryGrid, wrap_angle};
+pub use logodds::{LogOddsGrid, LogOddsParams, logit, sigmoid};
+pub use raycast::{RayCells, ray_cells};

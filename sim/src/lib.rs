@@ -1,0 +1,1 @@
+//! The PseudoSLAM rewrite: world, robot, laser, SLAM error models and observed-map building.

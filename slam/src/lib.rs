@@ -1,0 +1,1 @@
+//! LiDAR SLAM runtime: readers, filters, registration, grid fusion, pose graph, cleaning stage.
