@@ -1,17 +1,29 @@
-//! The `ganslam` command line: one subcommand per job.
+//! The `ganslam` command line: one subcommand per job. Each lives in `src/cmd/<name>.rs` with an
+//! `Args` struct and a `run` function; this file only registers them.
 use clap::{Parser, Subcommand};
 
+mod cmd;
+mod progress;
+
 #[derive(Parser)]
-#[command(name = "ganslam", version, about = "Noisy SLAM occupancy grids to clean floor plans")]
+#[command(
+    name = "ganslam",
+    version,
+    about = "Noisy SLAM occupancy grids to clean floor plans: data engine, GAN trainer, evaluator, mapper"
+)]
 struct Cli {
     #[command(subcommand)]
     command: Command,
 }
 
 #[derive(Subcommand)]
-enum Command {}
+enum Command {
+    // Subcommands are registered here, one line each.
+}
 
 fn main() -> anyhow::Result<()> {
     let cli = Cli::parse();
-    match cli.command {}
+    match cli.command {
+        // One arm per subcommand: `Command::X(a) => cmd::x::run(a),`
+    }
 }
