@@ -1,1 +1,31 @@
-//! LiDAR SLAM runtime: readers, filters, registration, grid fusion, pose graph, cleaning stage.
+//! LiDAR SLAM runtime, 2-D: CARMEN readers, motion filter, scan-to-submap matching (real-time
+//! correlative search + Gauss–Newton refinement on the interpolated grid), submaps on
+//! `ogm::LogOddsGrid`, branch-and-bound loop closure, a sparse SE(2) pose graph, map rendering
+//! and the Kümmerle relation metric.
+//!
+//! # For front ends (the 3-D LiDAR pipeline included)
+//! Turn each sweep into a [`LaserScan`] (ranges, angles, `range_max` for "no return", timestamp,
+//! `odom` = `world_from_sensor` guess) and feed it to a [`Mapper2d`]:
+//! ```ignore
+//! let mut mapper = slam::Mapper2d::new(slam::MapperConfig::default());
+//! for scan in scans {
+//!     // Returns the corrected world_from_sensor pose, or None when the motion filter dropped it.
+//!     let pose = mapper.insert(&scan, scan.odom);
+//! }
+//! let result = mapper.finish();          // final loop closure + optimisation
+//! let grid = result.render(&config);     // LogOddsGrid re-rendered from optimised poses
+//! ```
+//! The odometry guess only needs to be consistent between scans (its increments are used).
+//! Lower level: [`Submap`], [`matcher`], [`bnb`] and [`PoseGraph`] are public.
+
+pub mod carmen;
+pub mod lidar3d;
+pub mod metrics;
+pub mod trajectory;
+
+pub use carmen::{CarmenLog, LaserScan, ReadOptions, read_log};
+pub use trajectory::Trajectory;
+
+/// Clock offset of the GMapping-corrected Intel log (`intel.gfs.log`, rebased to 0) onto the
+/// Unix timestamps of `intel.relations`: `t_unix = t_gfs + 976052857.337` (real_data.md §1.4).
+pub const INTEL_GFS_TO_UNIX: f64 = 976_052_857.337;
