@@ -1,0 +1,118 @@
+//! Fréchet distance between two Gaussians fitted to feature sets (the FID formula).
+//!
+//! d² = ‖μ₁−μ₂‖² + Tr Σ₁ + Tr Σ₂ − 2·Tr (Σ₁Σ₂)^{1/2}. pytorch-fid takes `scipy.linalg.sqrtm`
+//! of the non-symmetric product; here the trace comes from two symmetric eigendecompositions
+//! instead: Tr (Σ₁Σ₂)^{1/2} = Σᵢ √λᵢ(Σ₁^{1/2} Σ₂ Σ₁^{1/2}), since Σ₁Σ₂ is similar to that
+//! symmetric PSD matrix. Everything is f64.
+use nalgebra::{DMatrix, DVector, SymmetricEigen};
+
+use super::FidError;
+
+/// Mean and (unbiased, N−1) covariance of a feature set, as `numpy.cov(rowvar=False)`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct FeatureStats {
+    pub mean: DVector<f64>,
+    pub cov: DMatrix<f64>,
+    /// How many feature vectors the statistics came from.
+    pub n: usize,
+}
+
+impl FeatureStats {
+    /// Statistics of `rows` feature vectors of equal length (at least two rows).
+    pub fn from_rows<R: AsRef<[f32]>>(rows: &[R]) -> Result<Self, FidError> {
+        let n = rows.len();
+        if n < 2 {
+            return Err(FidError::Features(format!(
+                "need at least 2 feature vectors for a covariance, got {n}"
+            )));
+        }
+        let d = rows[0].as_ref().len();
+        if d == 0 {
+            return Err(FidError::Features("feature vectors are empty".into()));
+        }
+        let mut x = DMatrix::<f64>::zeros(n, d);
+        for (i, r) in rows.iter().enumerate() {
+            let r = r.as_ref();
+            if r.len() != d {
+                return Err(FidError::Features(format!(
+                    "feature vector {i} has {} values, expected {d} like vector 0",
+                    r.len()
+                )));
+            }
+            if let Some(j) = r.iter().position(|v| !v.is_finite()) {
+                return Err(FidError::Features(format!(
+                    "feature vector {i} value {j} is not finite ({})",
+                    r[j]
+                )));
+            }
+            for (j, v) in r.iter().enumerate() {
+                x[(i, j)] = *v as f64;
+            }
+        }
+        Ok(Self::from_matrix(x))
+    }
+
+    /// Statistics of the rows of `x` (n × d, n ≥ 2 assumed by the caller).
+    fn from_matrix(mut x: DMatrix<f64>) -> Self {
+        let n = x.nrows();
+        let mean: DVector<f64> = x.row_mean().transpose();
+        for mut row in x.row_iter_mut() {
+            row -= mean.transpose();
+        }
+        let cov = (x.transpose() * &x) / (n as f64 - 1.0);
+        FeatureStats { mean, cov, n }
+    }
+
+    pub fn dim(&self) -> usize {
+        self.mean.len()
+    }
+}
+
+/// Σ^{1/2} of a symmetric PSD matrix; eigenvalues below 0 (rounding) are clamped to 0.
+pub fn sqrt_psd(m: &DMatrix<f64>) -> DMatrix<f64> {
+    let sym = (m + m.transpose()) * 0.5;
+    let eig = SymmetricEigen::new(sym);
+    let s = eig.eigenvalues.map(|l| l.max(0.0).sqrt());
+    let v = &eig.eigenvectors;
+    // V diag(s) Vᵀ
+    let mut vs = v.clone();
+    for (j, mut col) in vs.column_iter_mut().enumerate() {
+        col *= s[j];
+    }
+    vs * v.transpose()
+}
+
+/// Tr (Σ₁Σ₂)^{1/2} through Σ₁^{1/2} Σ₂ Σ₁^{1/2}.
+pub fn trace_sqrt_product(s1: &DMatrix<f64>, s2: &DMatrix<f64>) -> f64 {
+    let r = sqrt_psd(s1);
+    let m = &r * s2 * &r;
+    let m = (&m + m.transpose()) * 0.5;
+    m.symmetric_eigenvalues()
+        .iter()
+        .map(|l| l.max(0.0).sqrt())
+        .sum()
+}
+
+/// The Fréchet distance d² between the Gaussians (μ₁, Σ₁) and (μ₂, Σ₂).
+pub fn frechet_distance(a: &FeatureStats, b: &FeatureStats) -> Result<f64, FidError> {
+    let d = a.dim();
+    if b.dim() != d || a.cov.shape() != (d, d) || b.cov.shape() != (d, d) {
+        return Err(FidError::Features(format!(
+            "feature statistics disagree in dimension: {} (cov {:?}) vs {} (cov {:?})",
+            d,
+            a.cov.shape(),
+            b.dim(),
+            b.cov.shape()
+        )));
+    }
+    let diff = &a.mean - &b.mean;
+    let tr = trace_sqrt_product(&a.cov, &b.cov);
+    let dist = diff.dot(&diff) + a.cov.trace() + b.cov.trace() - 2.0 * tr;
+    if !dist.is_finite() {
+        return Err(FidError::Features(format!(
+            "Fréchet distance is not finite ({dist}); are the features finite?"
+        )));
+    }
+    // Rounding can leave a tiny negative value for identical sets.
+    Ok(dist.max(0.0))
+}
