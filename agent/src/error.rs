@@ -1,0 +1,24 @@
+use std::path::PathBuf;
+
+/// Everything that can go wrong in the agent crate, each naming what was expected.
+#[derive(Debug, thiserror::Error)]
+pub enum AgentError {
+    #[error("unknown policy {0:?}: expected \"random\", \"frontier\" or \"learned:PATH\"")]
+    UnknownPolicy(String),
+    #[error(
+        "policy learned:{0} is not available yet: the learned agent issue provides it; use \"frontier\" or \"random\""
+    )]
+    LearnedUnavailable(String),
+    #[error("config key {key}: {msg}")]
+    Config { key: String, msg: String },
+    #[error("{path}: {msg}")]
+    File { path: PathBuf, msg: String },
+    #[error("erroneous and clean maps are not in the same frame: {0}")]
+    FrameMismatch(String),
+    #[error("{path}: {source}")]
+    Io {
+        path: PathBuf,
+        #[source]
+        source: std::io::Error,
+    },
+}

@@ -1,0 +1,627 @@
+//! Classic frontier exploration (Yamauchi 1997, with a gain−cost utility as González-Baños &
+//! Latombe): frontier cells are free cells 4-adjacent to unknown ones, grouped into 8-connected
+//! clusters; each reachable cluster is scored `size_weight · length_m − path_m`; the robot follows
+//! the shortest path on observed free space (obstacles inflated by the robot radius) with the
+//! discrete actions, and re-plans as the map grows.
+use std::cmp::Reverse;
+use std::collections::BinaryHeap;
+
+use ogm::{Cell, Pose2, TrinaryGrid, wrap_angle};
+use serde::{Deserialize, Serialize};
+
+use crate::Action;
+use crate::policy::{Observation, Policy, RobotSpec};
+
+/// Tuning of the frontier agent (config keys under `frontier`).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct FrontierParams {
+    /// Clusters with fewer cells are ignored (noise specks of an erroneous map).
+    pub min_cluster_cells: usize,
+    /// Metres of path the agent accepts to travel per metre of frontier gained.
+    pub size_weight: f64,
+    /// Re-plan at least every this many steps (the map grows every step).
+    pub replan_every: usize,
+    /// Extra cost factor for cells within the robot radius of an obstacle (they stay usable so a
+    /// robot that starts next to a wall, or a doorway narrower than the inflation, still works).
+    pub inflation_penalty: f64,
+    /// Radius around an unreachable goal that is excluded from later goals, metres.
+    pub blacklist_radius: f64,
+}
+
+impl Default for FrontierParams {
+    fn default() -> Self {
+        FrontierParams {
+            min_cluster_cells: 4,
+            size_weight: 1.0,
+            replan_every: 8,
+            inflation_penalty: 8.0,
+            blacklist_radius: 0.5,
+        }
+    }
+}
+
+/// Per-cell traversal class used by the planner.
+const CLEAR: u8 = 0;
+const INFLATED: u8 = 1;
+const BLOCKED: u8 = 2;
+
+/// Free cells with an unknown 4-neighbour.
+pub fn frontier_mask(map: &TrinaryGrid) -> Vec<bool> {
+    let (w, h) = (map.width(), map.height());
+    let d = map.data();
+    let mut out = vec![false; d.len()];
+    for y in 0..h {
+        for x in 0..w {
+            let i = y * w + x;
+            if d[i] != Cell::Free {
+                continue;
+            }
+            let unknown = (x > 0 && d[i - 1] == Cell::Unknown)
+                || (x + 1 < w && d[i + 1] == Cell::Unknown)
+                || (y > 0 && d[i - w] == Cell::Unknown)
+                || (y + 1 < h && d[i + w] == Cell::Unknown);
+            out[i] = unknown;
+        }
+    }
+    out
+}
+
+/// 8-connected clusters of frontier cells (cell indices, row-major, row 0 at the bottom), in
+/// order of their lowest index.
+pub fn frontier_clusters(map: &TrinaryGrid) -> Vec<Vec<usize>> {
+    let (w, h) = (map.width() as i64, map.height() as i64);
+    let mut mask = frontier_mask(map);
+    let mut clusters = Vec::new();
+    let mut stack = Vec::new();
+    for start in 0..mask.len() {
+        if !mask[start] {
+            continue;
+        }
+        mask[start] = false;
+        stack.push(start);
+        let mut cluster = Vec::new();
+        while let Some(i) = stack.pop() {
+            cluster.push(i);
+            let (x, y) = ((i as i64) % w, (i as i64) / w);
+            for dy in -1..=1 {
+                for dx in -1..=1 {
+                    let (nx, ny) = (x + dx, y + dy);
+                    if nx < 0 || ny < 0 || nx >= w || ny >= h {
+                        continue;
+                    }
+                    let j = (ny * w + nx) as usize;
+                    if mask[j] {
+                        mask[j] = false;
+                        stack.push(j);
+                    }
+                }
+            }
+        }
+        cluster.sort_unstable();
+        clusters.push(cluster);
+    }
+    clusters
+}
+
+/// Traversal classes: unknown and occupied cells are blocked; free cells within `radius_cells`
+/// of an occupied cell (or of an extra blocked cell) are inflated.
+pub fn traversal_classes(
+    map: &TrinaryGrid,
+    radius_cells: usize,
+    extra_blocked: &[usize],
+) -> Vec<u8> {
+    let (w, h) = (map.width() as i64, map.height() as i64);
+    let d = map.data();
+    let mut cls: Vec<u8> = d
+        .iter()
+        .map(|c| if *c == Cell::Free { CLEAR } else { BLOCKED })
+        .collect();
+    for &i in extra_blocked {
+        if i < cls.len() {
+            cls[i] = BLOCKED;
+        }
+    }
+    let r = radius_cells as i64;
+    let offsets: Vec<(i64, i64)> = (-r..=r)
+        .flat_map(|dy| (-r..=r).map(move |dx| (dx, dy)))
+        .filter(|(dx, dy)| dx * dx + dy * dy <= r * r && (*dx, *dy) != (0, 0))
+        .collect();
+    let is_obstacle = |i: usize| d[i] == Cell::Occupied;
+    let mut sources: Vec<usize> = (0..d.len()).filter(|&i| is_obstacle(i)).collect();
+    sources.extend(extra_blocked.iter().copied().filter(|&i| i < d.len()));
+    for i in sources {
+        let (x, y) = ((i as i64) % w, (i as i64) / w);
+        for &(dx, dy) in &offsets {
+            let (nx, ny) = (x + dx, y + dy);
+            if nx < 0 || ny < 0 || nx >= w || ny >= h {
+                continue;
+            }
+            let j = (ny * w + nx) as usize;
+            if cls[j] == CLEAR {
+                cls[j] = INFLATED;
+            }
+        }
+    }
+    cls
+}
+
+/// Single-source shortest paths over non-blocked cells, 8-connected without cutting blocked
+/// corners. Costs are integers (10 per straight cell, 14 per diagonal, times `1 + penalty` when
+/// entering an inflated cell) so ties break identically on every machine. Returns the cost per
+/// cell (`u32::MAX` = unreachable) and the parent cell index (`u32::MAX` for the source).
+pub fn dijkstra(
+    width: usize,
+    height: usize,
+    cls: &[u8],
+    start: usize,
+    penalty: f64,
+) -> (Vec<u32>, Vec<u32>) {
+    let n = width * height;
+    let mut dist = vec![u32::MAX; n];
+    let mut parent = vec![u32::MAX; n];
+    if start >= n {
+        return (dist, parent);
+    }
+    let pen = (1.0 + penalty.max(0.0)).round() as u32;
+    let (w, h) = (width as i64, height as i64);
+    let mut heap = BinaryHeap::new();
+    dist[start] = 0;
+    heap.push(Reverse((0u32, start as u32)));
+    while let Some(Reverse((d, i))) = heap.pop() {
+        let i = i as usize;
+        if d > dist[i] {
+            continue;
+        }
+        let (x, y) = ((i as i64) % w, (i as i64) / w);
+        for (dx, dy) in [
+            (1, 0),
+            (-1, 0),
+            (0, 1),
+            (0, -1),
+            (1, 1),
+            (1, -1),
+            (-1, 1),
+            (-1, -1),
+        ] {
+            let (nx, ny) = (x + dx, y + dy);
+            if nx < 0 || ny < 0 || nx >= w || ny >= h {
+                continue;
+            }
+            let j = (ny * w + nx) as usize;
+            if cls[j] == BLOCKED {
+                continue;
+            }
+            let diagonal = dx != 0 && dy != 0;
+            if diagonal {
+                let a = (y * w + nx) as usize;
+                let b = (ny * w + x) as usize;
+                if cls[a] == BLOCKED || cls[b] == BLOCKED {
+                    continue;
+                }
+            }
+            let mut step = if diagonal { 14 } else { 10 };
+            if cls[j] == INFLATED {
+                step *= pen;
+            }
+            let nd = d.saturating_add(step);
+            if nd < dist[j] {
+                dist[j] = nd;
+                parent[j] = i as u32;
+                heap.push(Reverse((nd, j as u32)));
+            }
+        }
+    }
+    (dist, parent)
+}
+
+/// The chosen exploration target.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Goal {
+    /// Goal cell index (the cluster's cell nearest by path).
+    pub cell: usize,
+    /// Cluster size in cells.
+    pub size: usize,
+    /// Path cost to the goal in metres (inflation penalties included).
+    pub cost_m: f64,
+    /// Path from the robot's cell to the goal, as world points (cell centres).
+    pub path: Vec<(f64, f64)>,
+}
+
+/// Pick the best reachable frontier cluster and the path to it, or `None` when none is left.
+pub fn plan(
+    map: &TrinaryGrid,
+    pose: Pose2,
+    robot: &RobotSpec,
+    params: &FrontierParams,
+    extra_blocked: &[usize],
+    blacklist: &[(f64, f64)],
+) -> Option<Goal> {
+    let meta = *map.meta();
+    let res = meta.resolution;
+    let (sx, sy) = meta.world_to_cell_unbounded(pose.x, pose.y);
+    let (sx, sy) = (
+        sx.clamp(0, meta.width as i64 - 1) as usize,
+        sy.clamp(0, meta.height as i64 - 1) as usize,
+    );
+    let start = meta.index(sx, sy);
+    let radius_cells = (robot.radius / res).round().max(0.0) as usize;
+    let cls = traversal_classes(map, radius_cells, extra_blocked);
+    let (dist, parent) = dijkstra(
+        meta.width,
+        meta.height,
+        &cls,
+        start,
+        params.inflation_penalty,
+    );
+    let bl2 = params.blacklist_radius * params.blacklist_radius;
+    let mut best: Option<(f64, usize, usize, u32)> = None;
+    for cluster in frontier_clusters(map) {
+        if cluster.len() < params.min_cluster_cells.max(1) {
+            continue;
+        }
+        let Some(&cell) = cluster
+            .iter()
+            .filter(|&&i| dist[i] != u32::MAX)
+            .min_by_key(|&&i| (dist[i], i))
+        else {
+            continue;
+        };
+        let (gx, gy) = meta.cell_center(cell % meta.width, cell / meta.width);
+        if blacklist
+            .iter()
+            .any(|(bx, by)| (bx - gx).powi(2) + (by - gy).powi(2) <= bl2)
+        {
+            continue;
+        }
+        let cost_m = dist[cell] as f64 / 10.0 * res;
+        let utility = params.size_weight * cluster.len() as f64 * res - cost_m;
+        let better = match best {
+            None => true,
+            Some((u, c, _, _)) => utility > u || (utility == u && cell < c),
+        };
+        if better {
+            best = Some((utility, cell, cluster.len(), dist[cell]));
+        }
+    }
+    let (_, cell, size, d) = best?;
+    let mut cells = vec![cell];
+    let mut cur = cell;
+    while parent[cur] != u32::MAX {
+        cur = parent[cur] as usize;
+        cells.push(cur);
+    }
+    cells.reverse();
+    let path = cells
+        .iter()
+        .map(|&i| meta.cell_center(i % meta.width, i / meta.width))
+        .collect();
+    Some(Goal {
+        cell,
+        size,
+        cost_m: d as f64 / 10.0 * res,
+        path,
+    })
+}
+
+/// The frontier agent: plans with [`plan`], follows the path with turn/forward actions.
+pub struct FrontierPolicy {
+    robot: RobotSpec,
+    params: FrontierParams,
+    goal: Option<Goal>,
+    path_idx: usize,
+    steps_on_goal: usize,
+    steps_since_plan: usize,
+    /// World points where a forward step failed; planned around from then on.
+    bumps: Vec<(f64, f64)>,
+    blacklist: Vec<(f64, f64)>,
+    last_action: Option<Action>,
+    finished: bool,
+}
+
+impl FrontierPolicy {
+    pub fn new(robot: RobotSpec, params: FrontierParams) -> Self {
+        FrontierPolicy {
+            robot,
+            params,
+            goal: None,
+            path_idx: 0,
+            steps_on_goal: 0,
+            steps_since_plan: 0,
+            bumps: Vec::new(),
+            blacklist: Vec::new(),
+            last_action: None,
+            finished: false,
+        }
+    }
+
+    /// The goal being followed, if any (for visualisation and tests).
+    pub fn goal(&self) -> Option<&Goal> {
+        self.goal.as_ref()
+    }
+
+    fn replan(&mut self, obs: &Observation) {
+        let meta = obs.map.meta();
+        let extra: Vec<usize> = self
+            .bumps
+            .iter()
+            .filter_map(|&(x, y)| meta.world_to_cell(x, y).map(|(ix, iy)| meta.index(ix, iy)))
+            .collect();
+        self.goal = plan(
+            obs.map,
+            obs.pose,
+            &self.robot,
+            &self.params,
+            &extra,
+            &self.blacklist,
+        );
+        self.path_idx = 0;
+        self.steps_on_goal = 0;
+        self.steps_since_plan = 0;
+        self.finished = self.goal.is_none();
+    }
+
+    /// Steps a goal may take before it is given up as unreachable.
+    fn patience(&self, goal: &Goal) -> usize {
+        let forward = goal.cost_m / self.robot.step_linear.max(1e-3);
+        let turns = std::f64::consts::PI / self.robot.step_angular.max(1e-3);
+        (2.0 * forward + 2.0 * turns) as usize + 10
+    }
+
+    fn give_up_goal(&mut self) {
+        if let Some(g) = &self.goal
+            && let Some(&p) = g.path.last()
+        {
+            self.blacklist.push(p);
+        }
+        self.goal = None;
+    }
+
+    /// Turn toward `(tx, ty)` or step forward when already facing it.
+    fn steer(&self, pose: Pose2, tx: f64, ty: f64) -> Action {
+        let err = wrap_angle((ty - pose.y).atan2(tx - pose.x) - pose.yaw);
+        if err.abs() <= 0.5 * self.robot.step_angular + 1e-9 {
+            Action::Forward
+        } else if err > 0.0 {
+            Action::Left
+        } else {
+            Action::Right
+        }
+    }
+
+    fn path_blocked(&self, map: &TrinaryGrid, goal: &Goal) -> bool {
+        let meta = map.meta();
+        let look = ((3.0 * self.robot.step_linear / meta.resolution).ceil() as usize).max(3);
+        goal.path
+            .iter()
+            .skip(self.path_idx)
+            .take(look)
+            .any(|&(x, y)| {
+                meta.world_to_cell(x, y)
+                    .and_then(|(ix, iy)| map.get(ix, iy))
+                    == Some(&Cell::Occupied)
+            })
+    }
+
+    fn choose(&mut self, obs: &Observation) -> Action {
+        let pose = obs.pose;
+        // A couple of attempts: a goal found unusable is blacklisted and the plan redone.
+        for _ in 0..4 {
+            let needs_plan = match &self.goal {
+                None => true,
+                Some(g) => {
+                    self.steps_since_plan >= self.params.replan_every
+                        || self.steps_on_goal > self.patience(g)
+                        || self.path_blocked(obs.map, g)
+                }
+            };
+            if needs_plan {
+                if let Some(g) = &self.goal
+                    && self.steps_on_goal > self.patience(g)
+                {
+                    self.give_up_goal();
+                }
+                self.replan(obs);
+            }
+            let Some(goal) = &self.goal else {
+                return Action::Left;
+            };
+            let Some(&(gx, gy)) = goal.path.last() else {
+                self.give_up_goal();
+                continue;
+            };
+            let reach = (0.75 * self.robot.step_linear).max(2.0 * obs.map.resolution());
+            let to_goal = (gx - pose.x).hypot(gy - pose.y);
+            if to_goal <= reach {
+                // Close enough: look at the frontier; if already looking, it cannot be seen from
+                // here (e.g. a sliver behind a wall corner), so drop it.
+                let a = self.steer(pose, gx, gy);
+                if a != Action::Forward {
+                    return a;
+                }
+                self.give_up_goal();
+                continue;
+            }
+            // Track progress along the path and aim at the first point beyond one step.
+            let path = &goal.path;
+            let window = (self.path_idx..path.len().min(self.path_idx + 64)).min_by(|&a, &b| {
+                let da = (path[a].0 - pose.x).hypot(path[a].1 - pose.y);
+                let db = (path[b].0 - pose.x).hypot(path[b].1 - pose.y);
+                da.total_cmp(&db)
+            });
+            let mut idx = window.unwrap_or(self.path_idx);
+            let look = self.robot.step_linear.max(2.0 * obs.map.resolution());
+            while idx + 1 < path.len() && (path[idx].0 - pose.x).hypot(path[idx].1 - pose.y) < look
+            {
+                idx += 1;
+            }
+            self.path_idx = idx;
+            let (tx, ty) = path[idx];
+            return self.steer(pose, tx, ty);
+        }
+        self.goal = None;
+        Action::Left
+    }
+}
+
+impl Policy for FrontierPolicy {
+    fn act(&mut self, obs: &Observation) -> Action {
+        if self.last_action == Some(Action::Forward) && !obs.last_ok {
+            // The step ahead is blocked in reality although the map did not show it.
+            let d = self.robot.radius + 0.5 * self.robot.step_linear;
+            self.bumps.push((
+                obs.pose.x + d * obs.pose.yaw.cos(),
+                obs.pose.y + d * obs.pose.yaw.sin(),
+            ));
+            self.goal = None;
+        }
+        self.steps_on_goal += 1;
+        self.steps_since_plan += 1;
+        let a = self.choose(obs);
+        self.last_action = Some(a);
+        a
+    }
+
+    fn finished(&self) -> bool {
+        self.finished
+    }
+
+    fn name(&self) -> String {
+        "frontier".into()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use ogm::GridMeta;
+
+    /// `#` occupied, `.` free, `?` unknown; first text line is the top row.
+    fn grid(rows: &[&str], res: f64) -> TrinaryGrid {
+        let h = rows.len();
+        let w = rows[0].len();
+        let mut data = Vec::with_capacity(w * h);
+        for r in rows.iter().rev() {
+            for ch in r.chars() {
+                data.push(match ch {
+                    '#' => Cell::Occupied,
+                    '.' => Cell::Free,
+                    _ => Cell::Unknown,
+                });
+            }
+        }
+        TrinaryGrid::from_vec(GridMeta::new(w, h, res, Pose2::default()), data).unwrap()
+    }
+
+    #[test]
+    fn frontiers_are_free_cells_next_to_unknown_and_cluster_8_connected() {
+        let g = grid(&["#####", "#..??", "#...?", "#####"], 1.0);
+        let clusters = frontier_clusters(&g);
+        // Frontier cells: (2,2) next to (3,2); (3,1) next to (4,1) and (3,2).
+        assert_eq!(clusters, vec![vec![8, 12]]);
+        let g2 = grid(&["?.#.?"], 1.0);
+        assert_eq!(frontier_clusters(&g2), vec![vec![1], vec![3]]);
+    }
+
+    #[test]
+    fn dijkstra_costs_and_no_corner_cutting() {
+        let g = grid(&["...", ".#.", "..."], 1.0);
+        let cls = traversal_classes(&g, 0, &[]);
+        let (d, _) = dijkstra(3, 3, &cls, 0, 0.0);
+        // Around the centre pillar: the diagonal past the pillar's corner is not allowed.
+        assert_eq!(d[8], 40);
+        assert_eq!(d[2], 20);
+        assert_eq!(d[4], u32::MAX);
+        let g = grid(&[".....", "....."], 1.0);
+        let (d, _) = dijkstra(5, 2, &traversal_classes(&g, 0, &[]), 0, 0.0);
+        assert_eq!(d[9], 10 * 3 + 14);
+    }
+
+    #[test]
+    fn inflation_marks_cells_near_walls_and_penalises_them() {
+        let g = grid(&["#....", "#....", "#...."], 1.0);
+        let cls = traversal_classes(&g, 1, &[]);
+        assert_eq!(&cls[0..5], &[BLOCKED, INFLATED, CLEAR, CLEAR, CLEAR]);
+        let (d, _) = dijkstra(5, 3, &cls, 2, 9.0);
+        assert_eq!(d[1], 100);
+        assert_eq!(d[3], 10);
+    }
+
+    #[test]
+    fn plan_prefers_the_larger_frontier_when_distances_are_similar() {
+        // Robot in the middle; a 1-cell gap to the left, a 5-cell opening to the right.
+        let g = grid(
+            &[
+                "###########",
+                "?.........?",
+                "#.........?",
+                "#.........?",
+                "#.........?",
+                "#.........?",
+                "###########",
+            ],
+            1.0,
+        );
+        let robot = RobotSpec {
+            radius: 0.0,
+            step_linear: 1.0,
+            step_angular: 0.5,
+        };
+        let params = FrontierParams {
+            min_cluster_cells: 1,
+            ..FrontierParams::default()
+        };
+        let pose = Pose2::new(5.5, 3.5, 0.0);
+        let goal = plan(&g, pose, &robot, &params, &[], &[]).unwrap();
+        let (gx, _) = (goal.cell % 11, goal.cell / 11);
+        assert_eq!(gx, 9, "goal {goal:?}");
+        assert_eq!(goal.size, 5);
+        assert_eq!(goal.path.first(), Some(&(5.5, 3.5)));
+        // Blacklisting the right opening sends the robot left.
+        let bl = vec![(9.5, 3.5)];
+        let p2 = FrontierParams {
+            blacklist_radius: 3.0,
+            ..params
+        };
+        let goal = plan(&g, pose, &robot, &p2, &[], &bl).unwrap();
+        assert_eq!(goal.cell % 11, 1);
+        // With everything known there is nothing left to explore.
+        let done = grid(&["#####", "#...#", "#####"], 1.0);
+        assert!(plan(&done, Pose2::new(2.5, 1.5, 0.0), &robot, &params, &[], &[]).is_none());
+    }
+
+    #[test]
+    fn policy_turns_toward_and_then_drives_to_the_goal() {
+        let g = grid(&["#######", "#.....?", "#######"], 1.0);
+        let robot = RobotSpec {
+            radius: 0.0,
+            step_linear: 1.0,
+            step_angular: std::f64::consts::FRAC_PI_2,
+        };
+        let params = FrontierParams {
+            min_cluster_cells: 1,
+            ..FrontierParams::default()
+        };
+        let mut p = FrontierPolicy::new(robot, params.clone());
+        // Facing down (−y): the goal is to the right (+x), so turn left (counter-clockwise).
+        let obs = Observation {
+            map: &g,
+            pose: Pose2::new(1.5, 1.5, -std::f64::consts::FRAC_PI_2),
+            last_ok: true,
+        };
+        assert_eq!(p.act(&obs), Action::Left);
+        let obs = Observation {
+            pose: Pose2::new(1.5, 1.5, 0.0),
+            ..obs
+        };
+        assert_eq!(p.act(&obs), Action::Forward);
+        assert!(!p.finished());
+        // Facing +y the goal is to the right: turn right.
+        let mut p = FrontierPolicy::new(robot, params);
+        let obs = Observation {
+            pose: Pose2::new(1.5, 1.5, std::f64::consts::FRAC_PI_2),
+            ..obs
+        };
+        assert_eq!(p.act(&obs), Action::Right);
+    }
+}
