@@ -20,7 +20,9 @@
 
 pub mod carmen;
 pub mod lidar3d;
+pub mod matcher;
 pub mod metrics;
+pub mod submap;
 pub mod trajectory;
 
 pub use carmen::{CarmenLog, LaserScan, ReadOptions, read_log};
