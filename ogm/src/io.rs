@@ -1,1 +1,83 @@
-//! map_server map files (PGM/PNG + YAML). Filled in by the foundation work.
+//! map_server map files (PGM/PNG + YAML), atomic writes and PNG previews.
+//!
+//! Loading follows Nav2's `map_io.cpp` (`loadMapYaml` + `loadMapFromFile`) exactly; saving writes
+//! the ROS map_saver trinary palette (free 254, occupied 0, unknown 205) with `free_thresh 0.196`
+//! and `occupied_thresh 0.65`, which load back to the very same classes. See `docs/ogm.md`.
+
+mod error;
+mod map;
+mod pixels;
+mod preview;
+mod yaml;
+
+pub use error::MapIoError;
+pub use map::{
+    MapFile, MapMode, MapParams, SaveOptions, load_image_as_map, load_map, save_map, save_prob_map,
+};
+pub use preview::{Overlay, write_png_preview};
+
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicU64, Ordering};
+
+/// Write `bytes` to `path` atomically: a temporary file in the same directory, then a rename, so
+/// readers see either the old file or the complete new one, never a half-written one. Parent
+/// directories are created. No fsync: this protects against crashes of our process, not against
+/// power loss.
+pub fn write_atomic(path: impl AsRef<Path>, bytes: &[u8]) -> std::io::Result<()> {
+    let path = path.as_ref();
+    let name = path.file_name().ok_or_else(|| {
+        std::io::Error::new(
+            std::io::ErrorKind::InvalidInput,
+            format!("{}: not a file path", path.display()),
+        )
+    })?;
+    let dir = match path.parent() {
+        Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
+        _ => PathBuf::from("."),
+    };
+    std::fs::create_dir_all(&dir)?;
+    let tmp = dir.join(temp_name(name));
+    if let Err(e) = std::fs::write(&tmp, bytes) {
+        let _ = std::fs::remove_file(&tmp);
+        return Err(e);
+    }
+    if let Err(e) = std::fs::rename(&tmp, path) {
+        let _ = std::fs::remove_file(&tmp);
+        return Err(e);
+    }
+    Ok(())
+}
+
+/// A hidden sibling name unique within this process (pid + counter) and across processes (pid).
+fn temp_name(name: &std::ffi::OsStr) -> std::ffi::OsString {
+    static COUNTER: AtomicU64 = AtomicU64::new(0);
+    let n = COUNTER.fetch_add(1, Ordering::Relaxed);
+    let mut s = std::ffi::OsString::from(".");
+    s.push(name);
+    s.push(format!(".tmp.{}.{}", std::process::id(), n));
+    s
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn write_atomic_creates_parents_and_replaces_without_leftovers() {
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("a/b/c.txt");
+        write_atomic(&p, b"first").unwrap();
+        write_atomic(&p, b"second").unwrap();
+        assert_eq!(std::fs::read(&p).unwrap(), b"second");
+        let entries: Vec<_> = std::fs::read_dir(dir.path().join("a/b"))
+            .unwrap()
+            .map(|e| e.unwrap().file_name())
+            .collect();
+        assert_eq!(entries.len(), 1, "temp files left behind: {entries:?}");
+    }
+
+    #[test]
+    fn write_atomic_rejects_a_directory_path() {
+        assert!(write_atomic("/", b"x").is_err());
+    }
+}
