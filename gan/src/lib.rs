@@ -1,1 +1,82 @@
-//! CUT/QS-Attn GAN in Burn: networks, losses, training, checkpoints, map cleaning and FID.
+//! CUT/QS-Attn GAN in Burn: networks, losses, training, checkpoints and map cleaning.
+//!
+//! * [`nets`]: CUT's ResNet generator (with NCE taps at CUT's layer indices) and the antialiased
+//!   PatchGAN discriminator.
+//! * [`nce`]: PatchSampleF, PatchNCE, QS-Attn global query selection.
+//! * [`train`]: the CUT training loop (LSGAN + PatchNCE on X + identity NCE on Y), checkpoints,
+//!   exact resume.
+//! * [`clean`]: the paper's inference pipeline ([`Cleaner`]).
+//! * [`bootstrap`]: clean-plan / synthetically-damaged pairs for training before `generate`.
+pub mod bootstrap;
+pub mod clean;
+pub mod config;
+pub mod data;
+pub mod fid;
+pub mod nce;
+pub mod nets;
+pub mod train;
+
+pub use burn::tensor::Device;
+pub use clean::{CleanOptions, Cleaner};
+pub use config::{GanConfig, InitType, ModelConfig, QsMode};
+pub use nets::{Discriminator, Generator};
+pub use nce::PatchSampleF;
+pub use train::{StepLosses, Trainer};
+
+use std::path::Path;
+
+#[derive(Debug, thiserror::Error)]
+pub enum GanError {
+    #[error("{path}: {source}")]
+    Io {
+        path: String,
+        #[source]
+        source: std::io::Error,
+    },
+    #[error("{path}: bad config: {msg}")]
+    Config { path: String, msg: String },
+    #[error("{path}: cannot read image: {msg}")]
+    Image { path: String, msg: String },
+    #[error("dataset: {0}")]
+    Dataset(String),
+    #[error("{path}: cannot read/write weights: {msg}")]
+    Weights { path: String, msg: String },
+    #[error("shape mismatch: {0}")]
+    Shape(String),
+}
+
+impl GanError {
+    pub(crate) fn io(path: &Path, source: std::io::Error) -> Self {
+        GanError::Io {
+            path: path.display().to_string(),
+            source,
+        }
+    }
+    pub(crate) fn weights(path: &Path, e: impl std::fmt::Display) -> Self {
+        GanError::Weights {
+            path: path.display().to_string(),
+            msg: e.to_string(),
+        }
+    }
+}
+
+/// Write `bytes` to `path` atomically: a temporary file in the same folder, then rename.
+pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), GanError> {
+    let dir = path.parent().filter(|p| !p.as_os_str().is_empty());
+    if let Some(d) = dir {
+        std::fs::create_dir_all(d).map_err(|e| GanError::io(d, e))?;
+    }
+    let name = path
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_else(|| "out".into());
+    let tmp = path.with_file_name(format!(".{name}.tmp{}", std::process::id()));
+    std::fs::write(&tmp, bytes).map_err(|e| GanError::io(&tmp, e))?;
+    std::fs::rename(&tmp, path).map_err(|e| GanError::io(path, e))
+}
+
+/// The default compute device: Flex CPU, or a GPU backend when compiled in (`wgpu`/`cuda`
+/// features; `BURN_DEVICE` overrides).
+pub fn default_device() -> Device {
+    Device::default()
+}

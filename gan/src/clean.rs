@@ -1,0 +1,220 @@
+//! The paper's cleaning pipeline around a trained generator.
+//!
+//! `resize` mode: confidence filter → floating-cell removal → resize to the model size
+//! (remembering H×W) → generator → resize back → round to trinary. `tiled` mode runs the
+//! generator over overlapping model-size tiles at native resolution and blends them with a
+//! tent window, so large buildings are not squeezed. Resolution and origin are kept.
+use std::path::Path;
+
+use burn::tensor::{Device, Tensor, TensorData};
+use ogm::{Cell, Grid, ProbGrid, Thresholds, TrinaryGrid};
+
+use crate::GanError;
+use crate::config::{InitType, ModelConfig};
+use crate::data::resize;
+use crate::nets::Generator;
+use crate::train::load_module;
+
+/// How the map meets the generator.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Mode {
+    /// Squeeze the whole map to the model size and back (the paper).
+    Resize,
+    /// Overlapping model-size tiles at native resolution, blended.
+    Tiled,
+}
+
+#[derive(Clone, Debug, PartialEq)]
+pub struct CleanOptions {
+    pub mode: Mode,
+    /// Confidence filter for probability maps: `p > occupied` → occupied, `p < free` → free,
+    /// anything between → unknown.
+    pub thresholds: Thresholds,
+    /// Floating-cell removal: a known cell with at most this many equal 4-neighbours becomes
+    /// unknown (the paper: 2). `None` disables the step.
+    pub floating_max_equal: Option<usize>,
+    /// Tile overlap as a fraction of the tile side (tiled mode).
+    pub overlap: f64,
+}
+
+impl Default for CleanOptions {
+    fn default() -> Self {
+        CleanOptions {
+            mode: Mode::Resize,
+            thresholds: Thresholds::default(),
+            floating_max_equal: Some(2),
+            overlap: 0.5,
+        }
+    }
+}
+
+/// Floating-cell removal: known cells with `<= max_equal` 4-neighbours of their own class
+/// become unknown (computed from the input, in one pass; out-of-map neighbours do not count).
+pub fn remove_floating(grid: &TrinaryGrid, max_equal: usize) -> TrinaryGrid {
+    let mut out = grid.clone();
+    let (w, h) = (grid.width() as i64, grid.height() as i64);
+    for iy in 0..h {
+        for ix in 0..w {
+            let Some(&c) = grid.get_i(ix, iy) else {
+                continue;
+            };
+            if c == Cell::Unknown {
+                continue;
+            }
+            let same = [(1, 0), (-1, 0), (0, 1), (0, -1)]
+                .iter()
+                .filter(|(dx, dy)| grid.get_i(ix + dx, iy + dy) == Some(&c))
+                .count();
+            if same <= max_equal {
+                out.set(ix as usize, iy as usize, Cell::Unknown);
+            }
+        }
+    }
+    out
+}
+
+/// Grid → tensor values, top row first (the image orientation the model was trained on).
+pub fn grid_to_image(grid: &TrinaryGrid) -> Vec<f32> {
+    grid.rows_top_down()
+        .flat_map(|r| r.iter().map(|c| c.to_tensor()))
+        .collect()
+}
+
+/// Tensor values (top row first) → grid with `like`'s metadata, rounded to trinary.
+pub fn image_to_grid(data: &[f32], like: &TrinaryGrid) -> TrinaryGrid {
+    let (w, h) = (like.width(), like.height());
+    let mut out = Grid::new(like.meta().clone(), Cell::Unknown);
+    for r in 0..h {
+        for x in 0..w {
+            out.set(x, h - 1 - r, Cell::from_tensor(data[r * w + x]));
+        }
+    }
+    out
+}
+
+/// A loaded generator ready to clean maps (no autodiff).
+pub struct Cleaner {
+    g: Generator,
+    model: ModelConfig,
+    dev: Device,
+}
+
+impl Cleaner {
+    /// Load `path` (burnpack) with its shapes from the sibling `<stem>.json`.
+    pub fn load(path: &Path, dev: &Device) -> Result<Self, GanError> {
+        let json = path.with_extension("json");
+        let text = std::fs::read_to_string(&json).map_err(|e| GanError::io(&json, e))?;
+        let model: ModelConfig = serde_json::from_str(&text).map_err(|e| GanError::Config {
+            path: json.display().to_string(),
+            msg: format!("line {} column {}: {e}", e.line(), e.column()),
+        })?;
+        model.validate().map_err(|msg| GanError::Config {
+            path: json.display().to_string(),
+            msg,
+        })?;
+        let dev = dev.clone().inner();
+        let g = Generator::new(&model, InitType::Xavier, 0.02, &dev);
+        let g = load_module(g, path)?;
+        Ok(Cleaner { g, model, dev })
+    }
+
+    pub fn from_generator(g: Generator, model: ModelConfig, dev: &Device) -> Self {
+        Cleaner {
+            g,
+            model,
+            dev: dev.clone(),
+        }
+    }
+
+    pub fn model(&self) -> &ModelConfig {
+        &self.model
+    }
+
+    /// Run the generator on one `size×size` image (values top row first).
+    pub fn translate(&self, data: &[f32]) -> Vec<f32> {
+        let s = self.model.size;
+        let c = self.model.input_nc;
+        let v: Vec<f32> = (0..c).flat_map(|_| data.iter().copied()).collect();
+        let x = Tensor::<4>::from_data(TensorData::new(v, [1, c, s, s]), &self.dev);
+        let y = self.g.forward(x).narrow(1, 0, 1);
+        y.into_data().try_into_vec_as::<f32>().unwrap_or_default()
+    }
+
+    /// Clean a trinary map with the default options (resize mode, as the paper).
+    pub fn clean(&self, grid: &TrinaryGrid) -> TrinaryGrid {
+        self.clean_with(grid, &CleanOptions::default())
+    }
+
+    /// Clean a probability map: the confidence filter first, then [`Cleaner::clean_with`].
+    pub fn clean_prob(&self, grid: &ProbGrid, opts: &CleanOptions) -> TrinaryGrid {
+        self.clean_with(&grid.to_trinary(&opts.thresholds), opts)
+    }
+
+    pub fn clean_with(&self, grid: &TrinaryGrid, opts: &CleanOptions) -> TrinaryGrid {
+        if grid.width() == 0 || grid.height() == 0 {
+            return grid.clone();
+        }
+        let pre = match opts.floating_max_equal {
+            Some(m) => remove_floating(grid, m),
+            None => grid.clone(),
+        };
+        let img = grid_to_image(&pre);
+        let (w, h) = (grid.width(), grid.height());
+        let out = match opts.mode {
+            Mode::Resize => {
+                let s = self.model.size;
+                let small = resize(&img, w, h, s, s);
+                let y = self.translate(&small);
+                resize(&y, s, s, w, h)
+            }
+            Mode::Tiled => self.tiled(&img, w, h, opts.overlap),
+        };
+        image_to_grid(&out, grid)
+    }
+
+    /// Overlapping tiles, blended with a tent window that never reaches 0 inside a tile.
+    fn tiled(&self, img: &[f32], w: usize, h: usize, overlap: f64) -> Vec<f32> {
+        let s = self.model.size;
+        let stride = ((s as f64 * (1.0 - overlap.clamp(0.0, 0.9))).round() as usize).max(1);
+        let starts = |n: usize| -> Vec<usize> {
+            if n <= s {
+                return vec![0];
+            }
+            let mut v: Vec<usize> = (0..).map(|i| i * stride).take_while(|&x| x + s < n).collect();
+            v.push(n - s);
+            v
+        };
+        let win: Vec<f32> = (0..s)
+            .map(|i| {
+                let d = (i as f32 + 0.5).min(s as f32 - i as f32 - 0.5);
+                d / (s as f32 / 2.0)
+            })
+            .collect();
+        let mut acc = vec![0.0f32; w * h];
+        let mut wsum = vec![0.0f32; w * h];
+        for &y0 in &starts(h) {
+            for &x0 in &starts(w) {
+                // Tiles past a small map's border are padded with unknown (0).
+                let mut tile = vec![0.0f32; s * s];
+                for ty in 0..s.min(h - y0) {
+                    for tx in 0..s.min(w - x0) {
+                        tile[ty * s + tx] = img[(y0 + ty) * w + x0 + tx];
+                    }
+                }
+                let out = self.translate(&tile);
+                for ty in 0..s.min(h - y0) {
+                    for tx in 0..s.min(w - x0) {
+                        let wt = win[ty] * win[tx];
+                        let i = (y0 + ty) * w + x0 + tx;
+                        acc[i] += wt * out[ty * s + tx];
+                        wsum[i] += wt;
+                    }
+                }
+            }
+        }
+        acc.iter()
+            .zip(&wsum)
+            .map(|(a, ws)| if *ws > 0.0 { a / ws } else { 0.0 })
+            .collect()
+    }
+}

@@ -1,0 +1,221 @@
+//! Model and training presets (`configs/gan/*.json`). Every field has CUT's default unless noted.
+use serde::{Deserialize, Serialize};
+use std::path::Path;
+
+use crate::GanError;
+
+/// Network shapes: what a generator file needs to be rebuilt (stored beside it as JSON).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ModelConfig {
+    /// Input channels of G and D (1 for occupancy maps; CUT's RGB default is 3).
+    pub input_nc: usize,
+    /// Output channels of G.
+    pub output_nc: usize,
+    /// Generator base width (CUT: 64).
+    pub ngf: usize,
+    /// Residual blocks in the generator (CUT: 9).
+    pub n_blocks: usize,
+    /// Discriminator base width (CUT: 64).
+    pub ndf: usize,
+    /// PatchGAN stride-2 stages (CUT: 3).
+    pub n_layers_d: usize,
+    /// Square training/inference side in pixels (CUT: 256). Must be a multiple of 4.
+    pub size: usize,
+    /// Width of the PatchSampleF MLP (CUT: 256).
+    pub netf_nc: usize,
+}
+
+impl Default for ModelConfig {
+    fn default() -> Self {
+        ModelConfig {
+            input_nc: 1,
+            output_nc: 1,
+            ngf: 64,
+            n_blocks: 9,
+            ndf: 64,
+            n_layers_d: 3,
+            size: 256,
+            netf_nc: 256,
+        }
+    }
+}
+
+/// Weight initialisation of every conv/linear weight (biases are zeroed, as in CUT).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum InitType {
+    /// `xavier_normal_(gain)`: CUT's default (`--init_type xavier --init_gain 0.02`).
+    Xavier,
+    /// N(0, gain): CycleGAN's default (`--init_type normal`).
+    Normal,
+}
+
+/// How NCE anchors are chosen on the deep layers.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum QsMode {
+    /// Plain CUT: random patches on every layer.
+    None,
+    /// QS-Attn global: the N lowest-entropy rows of the source's attention matrix.
+    Global,
+}
+
+/// A full training preset.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct GanConfig {
+    pub model: ModelConfig,
+    /// Indices into CUT's sequential generator layout where NCE features are tapped.
+    pub nce_layers: Vec<usize>,
+    /// Which NCE layers (positions in `nce_layers`) use QS-Attn selection (QS-Attn: the last two).
+    pub qs_layers: Vec<usize>,
+    pub qs_mode: QsMode,
+    /// Patches (anchors) per layer and image (CUT: 256).
+    pub num_patches: usize,
+    /// PatchNCE temperature τ (CUT: 0.07).
+    pub nce_t: f64,
+    pub lambda_gan: f64,
+    pub lambda_nce: f64,
+    /// Identity NCE on domain Y (CUT mode: true).
+    pub nce_idt: bool,
+    pub lr: f64,
+    pub beta1: f64,
+    pub beta2: f64,
+    /// Adam ε; PyTorch's 1e-8 (Burn defaults to 1e-5).
+    pub adam_eps: f64,
+    pub init: InitType,
+    pub init_gain: f64,
+    /// Epochs at constant lr, then `n_epochs_decay` epochs of linear decay (CUT's `linear` policy).
+    pub n_epochs: usize,
+    pub n_epochs_decay: usize,
+    /// Stop after this many iterations even if epochs remain (0 = no cap); the schedule still
+    /// follows the epochs, so a capped run is a prefix of the full run.
+    pub max_iters: u64,
+    /// Random horizontal/vertical flips of A and B (independently).
+    pub flip: bool,
+    pub seed: u64,
+    pub log_every: u64,
+    pub sample_every: u64,
+    pub checkpoint_every: u64,
+    /// Held-out evaluation on testA vs paired targets every N iterations (0 = only at the end).
+    pub eval_every: u64,
+}
+
+impl Default for GanConfig {
+    fn default() -> Self {
+        GanConfig {
+            model: ModelConfig::default(),
+            nce_layers: vec![0, 4, 8, 12, 16],
+            qs_layers: vec![3, 4],
+            qs_mode: QsMode::Global,
+            num_patches: 256,
+            nce_t: 0.07,
+            lambda_gan: 1.0,
+            lambda_nce: 1.0,
+            nce_idt: true,
+            lr: 2e-4,
+            beta1: 0.5,
+            beta2: 0.999,
+            adam_eps: 1e-8,
+            init: InitType::Xavier,
+            init_gain: 0.02,
+            n_epochs: 200,
+            n_epochs_decay: 200,
+            max_iters: 0,
+            flip: true,
+            seed: 0,
+            log_every: 10,
+            sample_every: 200,
+            checkpoint_every: 200,
+            eval_every: 0,
+        }
+    }
+}
+
+impl GanConfig {
+    /// Read a preset, naming the file and the offending key on error.
+    pub fn load(path: &Path) -> Result<Self, GanError> {
+        let text = std::fs::read_to_string(path).map_err(|e| GanError::io(path, e))?;
+        let cfg: GanConfig = serde_json::from_str(&text).map_err(|e| GanError::Config {
+            path: path.display().to_string(),
+            msg: format!("line {} column {}: {e}", e.line(), e.column()),
+        })?;
+        cfg.validate().map_err(|msg| GanError::Config {
+            path: path.display().to_string(),
+            msg,
+        })?;
+        Ok(cfg)
+    }
+
+    /// Check the shapes fit together; the message names the key.
+    pub fn validate(&self) -> Result<(), String> {
+        self.model.validate()?;
+        let len = crate::nets::generator_len(self.model.n_blocks);
+        let mut prev = None;
+        for &l in &self.nce_layers {
+            if l > crate::nets::last_encoder_layer(self.model.n_blocks) {
+                return Err(format!(
+                    "nce_layers: layer {l} is past the encoder (generator has {len} layers, encoder ends at {})",
+                    crate::nets::last_encoder_layer(self.model.n_blocks)
+                ));
+            }
+            if prev.is_some_and(|p| p >= l) {
+                return Err("nce_layers: must be strictly ascending".into());
+            }
+            prev = Some(l);
+        }
+        if self.nce_layers.is_empty() {
+            return Err("nce_layers: at least one layer is needed".into());
+        }
+        for &q in &self.qs_layers {
+            if q >= self.nce_layers.len() {
+                return Err(format!(
+                    "qs_layers: {q} is not a position in nce_layers (len {})",
+                    self.nce_layers.len()
+                ));
+            }
+        }
+        if self.num_patches == 0 {
+            return Err("num_patches: must be > 0".into());
+        }
+        if self.nce_t <= 0.0 {
+            return Err("nce_t: must be > 0".into());
+        }
+        if !(self.lr > 0.0 && self.lr <= 1.0) {
+            return Err("lr: must be in (0, 1]".into());
+        }
+        if self.n_epochs + self.n_epochs_decay == 0 {
+            return Err("n_epochs + n_epochs_decay: must be > 0".into());
+        }
+        Ok(())
+    }
+
+    /// CUT's linear policy: factor 1 for epochs < n_epochs, then 1 − k/(n_epochs_decay+1).
+    pub fn lr_at_epoch(&self, epoch: usize) -> f64 {
+        let over = (epoch + 1).saturating_sub(self.n_epochs) as f64;
+        let f = 1.0 - over / (self.n_epochs_decay as f64 + 1.0);
+        self.lr * f.max(0.0)
+    }
+}
+
+impl ModelConfig {
+    pub fn validate(&self) -> Result<(), String> {
+        if self.input_nc == 0 || self.output_nc == 0 {
+            return Err("model.input_nc/output_nc: must be > 0".into());
+        }
+        if self.ngf == 0 || self.ndf == 0 || self.netf_nc == 0 {
+            return Err("model.ngf/ndf/netf_nc: must be > 0".into());
+        }
+        if self.size < 16 || !self.size.is_multiple_of(4) {
+            return Err(format!(
+                "model.size: {} must be a multiple of 4 and at least 16",
+                self.size
+            ));
+        }
+        if self.n_layers_d == 0 {
+            return Err("model.n_layers_d: must be > 0".into());
+        }
+        Ok(())
+    }
+}

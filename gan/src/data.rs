@@ -1,0 +1,259 @@
+//! The `generate` dataset folder convention and the tensor image encoding.
+//!
+//! `DATASET/trainA/*.png` (erroneous maps), `trainB/*.png` (clean maps), `testA/`, `testB/`,
+//! optional `pairedB/` (the clean map of each trainA file, same name). Images are grey PNG/PGM
+//! in the map_saver palette (free 254, occupied 0, unknown 205), top row first; tensors use
+//! free +1, occupied −1, unknown 0 (`ogm::Cell::to_tensor`).
+use std::path::{Path, PathBuf};
+
+use ogm::{Cell, Thresholds};
+
+use crate::GanError;
+
+/// A square single-channel image in tensor values, top row first.
+#[derive(Clone, Debug, PartialEq)]
+pub struct MapImage {
+    pub name: String,
+    pub size: usize,
+    pub data: Vec<f32>,
+}
+
+/// Grey level → tensor value through map_server's default thresholds (so 254/0/205 map exactly
+/// to +1/−1/0, and other greys to the class map_server would give them).
+pub fn grey_to_tensor(v: u8) -> f32 {
+    let p = (255.0 - v as f64) / 255.0;
+    Thresholds::default().classify(p).to_tensor()
+}
+
+/// Tensor value → display grey: −1 → 0, 0 → 205, +1 → 254, piecewise linear between.
+pub fn tensor_to_grey(v: f32) -> u8 {
+    let v = v.clamp(-1.0, 1.0);
+    let g = if v < 0.0 {
+        205.0 * (1.0 + v)
+    } else {
+        205.0 + 49.0 * v
+    };
+    g.round() as u8
+}
+
+/// Read a grey map image as tensor values (width, height, data top row first).
+pub fn read_map_png(path: &Path) -> Result<(usize, usize, Vec<f32>), GanError> {
+    let img = image::open(path)
+        .map_err(|e| GanError::Image {
+            path: path.display().to_string(),
+            msg: e.to_string(),
+        })?
+        .to_luma8();
+    let (w, h) = (img.width() as usize, img.height() as usize);
+    Ok((w, h, img.into_raw().into_iter().map(grey_to_tensor).collect()))
+}
+
+/// Encode tensor values (top row first) as a grey PNG.
+pub fn encode_png(w: usize, h: usize, data: &[f32]) -> Result<Vec<u8>, GanError> {
+    let img = image::GrayImage::from_raw(
+        w as u32,
+        h as u32,
+        data.iter().map(|&v| tensor_to_grey(v)).collect(),
+    )
+    .ok_or_else(|| GanError::Shape(format!("{w}×{h} image from {} values", data.len())))?;
+    let mut out = std::io::Cursor::new(Vec::new());
+    img.write_to(&mut out, image::ImageFormat::Png)
+        .map_err(|e| GanError::Image {
+            path: "<png encoder>".into(),
+            msg: e.to_string(),
+        })?;
+    Ok(out.into_inner())
+}
+
+/// Per-axis resampling weights: area (box) averaging when shrinking, bilinear with half-pixel
+/// centres and edge clamping when enlarging.
+fn axis_weights(src: usize, dst: usize) -> Vec<Vec<(usize, f32)>> {
+    let scale = src as f64 / dst as f64;
+    (0..dst)
+        .map(|j| {
+            if scale > 1.0 {
+                let (a, b) = (j as f64 * scale, (j + 1) as f64 * scale);
+                let mut ws = Vec::new();
+                let mut i = a.floor() as usize;
+                while (i as f64) < b && i < src {
+                    let lo = a.max(i as f64);
+                    let hi = b.min(i as f64 + 1.0);
+                    if hi > lo {
+                        ws.push((i, ((hi - lo) / scale) as f32));
+                    }
+                    i += 1;
+                }
+                ws
+            } else {
+                let s = ((j as f64 + 0.5) * scale - 0.5).max(0.0);
+                let i0 = (s.floor() as usize).min(src - 1);
+                let i1 = (i0 + 1).min(src - 1);
+                let t = (s - i0 as f64) as f32;
+                vec![(i0, 1.0 - t), (i1, t)]
+            }
+        })
+        .collect()
+}
+
+/// Separable resize of a `sw×sh` image (row-major) to `dw×dh`.
+pub fn resize(src: &[f32], sw: usize, sh: usize, dw: usize, dh: usize) -> Vec<f32> {
+    if sw == dw && sh == dh {
+        return src.to_vec();
+    }
+    let wx = axis_weights(sw, dw);
+    let wy = axis_weights(sh, dh);
+    let mut tmp = vec![0.0f32; dw * sh];
+    for y in 0..sh {
+        let row = &src[y * sw..(y + 1) * sw];
+        for (x, ws) in wx.iter().enumerate() {
+            tmp[y * dw + x] = ws.iter().map(|&(i, w)| row[i] * w).sum();
+        }
+    }
+    let mut out = vec![0.0f32; dw * dh];
+    for (y, ws) in wy.iter().enumerate() {
+        for x in 0..dw {
+            out[y * dw + x] = ws.iter().map(|&(i, w)| tmp[i * dw + x] * w).sum();
+        }
+    }
+    out
+}
+
+/// One split of a dataset folder, loaded and resized to the model size.
+fn load_folder(dir: &Path, size: usize) -> Result<Vec<MapImage>, GanError> {
+    let mut files: Vec<PathBuf> = std::fs::read_dir(dir)
+        .map_err(|e| GanError::io(dir, e))?
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| {
+            p.extension()
+                .and_then(|e| e.to_str())
+                .is_some_and(|e| matches!(e.to_ascii_lowercase().as_str(), "png" | "pgm"))
+        })
+        .collect();
+    files.sort();
+    files
+        .iter()
+        .map(|p| {
+            let (w, h, d) = read_map_png(p)?;
+            let name = p
+                .file_name()
+                .map(|n| n.to_string_lossy().into_owned())
+                .unwrap_or_default();
+            Ok(MapImage {
+                name,
+                size,
+                data: resize(&d, w, h, size, size),
+            })
+        })
+        .collect()
+}
+
+/// A `generate`-style dataset, held in memory at the model size.
+#[derive(Clone, Debug)]
+pub struct Dataset {
+    pub root: PathBuf,
+    pub train_a: Vec<MapImage>,
+    pub train_b: Vec<MapImage>,
+    pub test_a: Vec<MapImage>,
+    /// Clean targets for `test_a`, matched by file name (testB, or pairedB).
+    pub test_pairs: Vec<(usize, MapImage)>,
+    pub size: usize,
+}
+
+impl Dataset {
+    /// Load `root/{trainA,trainB}` (required, non-empty) and `testA`/`testB` (optional).
+    pub fn open(root: &Path, size: usize) -> Result<Self, GanError> {
+        let need = |name: &str| -> Result<Vec<MapImage>, GanError> {
+            let dir = root.join(name);
+            if !dir.is_dir() {
+                return Err(GanError::Dataset(format!(
+                    "{}: missing folder (expected trainA/ and trainB/ with map PNGs)",
+                    dir.display()
+                )));
+            }
+            let v = load_folder(&dir, size)?;
+            if v.is_empty() {
+                return Err(GanError::Dataset(format!(
+                    "{}: no .png/.pgm images",
+                    dir.display()
+                )));
+            }
+            Ok(v)
+        };
+        let opt = |name: &str| -> Result<Vec<MapImage>, GanError> {
+            let dir = root.join(name);
+            if dir.is_dir() {
+                load_folder(&dir, size)
+            } else {
+                Ok(Vec::new())
+            }
+        };
+        let train_a = need("trainA")?;
+        let train_b = need("trainB")?;
+        let test_a = opt("testA")?;
+        let test_b = opt("testB")?;
+        let paired_b = opt("pairedB")?;
+        let test_pairs = test_a
+            .iter()
+            .enumerate()
+            .filter_map(|(i, a)| {
+                test_b
+                    .iter()
+                    .chain(&paired_b)
+                    .find(|b| b.name == a.name)
+                    .map(|b| (i, b.clone()))
+            })
+            .collect();
+        Ok(Dataset {
+            root: root.to_path_buf(),
+            train_a,
+            train_b,
+            test_a,
+            test_pairs,
+            size,
+        })
+    }
+}
+
+/// Flip a square image horizontally and/or vertically.
+pub fn flip(data: &[f32], size: usize, h: bool, v: bool) -> Vec<f32> {
+    let mut out = vec![0.0; data.len()];
+    for y in 0..size {
+        for x in 0..size {
+            let sx = if h { size - 1 - x } else { x };
+            let sy = if v { size - 1 - y } else { y };
+            out[y * size + x] = data[sy * size + sx];
+        }
+    }
+    out
+}
+
+/// Agreement of a predicted map with its target, both rounded to trinary.
+#[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize)]
+pub struct MapScore {
+    /// Fraction of cells with the same class.
+    pub accuracy: f64,
+    /// IoU of the occupied (wall) cells.
+    pub wall_iou: f64,
+    /// IoU of the free cells.
+    pub free_iou: f64,
+}
+
+pub fn score(pred: &[f32], target: &[f32]) -> MapScore {
+    let (mut same, mut wi, mut wu, mut fi, mut fu) = (0usize, 0usize, 0usize, 0usize, 0usize);
+    for (&p, &t) in pred.iter().zip(target) {
+        let (p, t) = (Cell::from_tensor(p), Cell::from_tensor(t));
+        same += (p == t) as usize;
+        let (po, to) = (p == Cell::Occupied, t == Cell::Occupied);
+        wi += (po && to) as usize;
+        wu += (po || to) as usize;
+        let (pf, tf) = (p == Cell::Free, t == Cell::Free);
+        fi += (pf && tf) as usize;
+        fu += (pf || tf) as usize;
+    }
+    let r = |a: usize, b: usize| if b == 0 { 1.0 } else { a as f64 / b as f64 };
+    MapScore {
+        accuracy: r(same, pred.len()),
+        wall_iou: r(wi, wu),
+        free_iou: r(fi, fu),
+    }
+}

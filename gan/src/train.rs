@@ -1,0 +1,502 @@
+//! CUT training (CUT mode with QS-Attn anchors on the deep layers), checkpoints and exact resume.
+//!
+//! Per iteration (batch 1, as CUT): `fake = G([A; B])` (the B half is the identity output),
+//! D step `½(MSE(D(fake_B.detach()), 0) + MSE(D(B), 1))`, then G+F step
+//! `λ_GAN·MSE(D(fake_B), 1) + λ_NCE·½(NCE(A, fake_B) + NCE(B, idt_B))`. The source features are
+//! the taps of the very forward pass that made `fake` (CUT re-encodes the source; the values
+//! and gradients are the same), and the two NCE calls run as one batch of 2 (negatives stay
+//! per image, so the batched mean is exactly ½(X + Y)).
+//!
+//! Data order, flips and patch ids are pure functions of `(seed, iteration)`, so a resumed run
+//! draws the same samples as an uninterrupted one; with the same weights and Adam state it
+//! continues bit-for-bit (Flex is deterministic on a fixed thread count).
+use std::io::Write;
+use std::path::{Path, PathBuf};
+
+use burn::module::Module;
+use burn::optim::{AdamConfig, GradientsParams, ModuleOptimizer};
+use burn::store::ModuleRecord;
+use burn::tensor::{Bytes, Device, Int, Tensor, TensorData};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use rand::seq::SliceRandom;
+use serde::{Deserialize, Serialize};
+
+use crate::config::{GanConfig, ModelConfig, QsMode};
+use crate::data::{Dataset, MapScore, encode_png, flip, score};
+use crate::nce::{Anchors, PatchSampleF, patch_nce_loss, qs_attention, sample_patch_ids};
+use crate::nets::{Discriminator, Generator};
+use crate::{GanError, write_atomic};
+
+/// Losses of one iteration (the values logged to `losses.jsonl`).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct StepLosses {
+    pub iter: u64,
+    pub epoch: usize,
+    pub lr: f64,
+    pub d: f32,
+    pub g_gan: f32,
+    pub nce_x: f32,
+    pub nce_y: f32,
+    pub g_total: f32,
+}
+
+/// Held-out scores: the damaged inputs and the generator's outputs against the clean targets.
+#[derive(Clone, Debug, Default, Serialize)]
+pub struct EvalReport {
+    pub iter: u64,
+    pub maps: usize,
+    pub input: MapScore,
+    pub output: MapScore,
+}
+
+#[derive(Serialize, Deserialize)]
+struct State {
+    iter: u64,
+}
+
+pub struct Trainer {
+    pub cfg: GanConfig,
+    pub dev: Device,
+    pub g: Generator,
+    pub d: Discriminator,
+    pub f: PatchSampleF,
+    opt_g: ModuleOptimizer,
+    opt_d: ModuleOptimizer,
+    opt_f: ModuleOptimizer,
+    /// Iterations completed.
+    pub iter: u64,
+    data: Dataset,
+}
+
+fn to_bytes(m: impl Module, path: &Path) -> Result<Vec<u8>, GanError> {
+    m.into_record()
+        .into_bytes()
+        .map(|b| b.to_vec())
+        .map_err(|e| GanError::weights(path, format!("{e:?}")))
+}
+
+/// Load weights saved by [`save_module`] into `m` (same architecture).
+pub fn load_module<M: Module>(m: M, path: &Path) -> Result<M, GanError> {
+    let bytes = std::fs::read(path).map_err(|e| GanError::io(path, e))?;
+    let rec = ModuleRecord::from_bytes(Bytes::from_bytes_vec(bytes))
+        .map_err(|e| GanError::weights(path, format!("{e:?}")))?;
+    m.try_load_record(rec)
+        .map_err(|e| GanError::weights(path, format!("{e:?}")))
+}
+
+/// Save a module as burnpack, atomically.
+pub fn save_module(m: &impl Module, path: &Path) -> Result<(), GanError> {
+    let bytes = to_bytes(m.clone(), path)?;
+    write_atomic(path, &bytes)
+}
+
+/// Save a generator for inference: `path` (burnpack) plus its shapes in `path.json`-style
+/// sibling `<stem>.json`.
+pub fn save_generator(g: &Generator, model: &ModelConfig, path: &Path) -> Result<(), GanError> {
+    save_module(g, path)?;
+    let json = serde_json::to_vec_pretty(model).map_err(|e| GanError::Shape(e.to_string()))?;
+    write_atomic(&path.with_extension("json"), &json)
+}
+
+impl Trainer {
+    /// Fresh networks with CUT's init, seeded from `cfg.seed`.
+    pub fn new(cfg: GanConfig, data: Dataset, dev: Device) -> Result<Self, GanError> {
+        cfg.validate().map_err(|msg| GanError::Config {
+            path: "<config>".into(),
+            msg,
+        })?;
+        if data.size != cfg.model.size {
+            return Err(GanError::Shape(format!(
+                "dataset loaded at {} px, model.size is {}",
+                data.size, cfg.model.size
+            )));
+        }
+        dev.seed(cfg.seed);
+        let m = &cfg.model;
+        let g = Generator::new(m, cfg.init, cfg.init_gain, &dev);
+        let d = Discriminator::new(m, cfg.init, cfg.init_gain, &dev);
+        let chans = Generator::tap_channels(m, &cfg.nce_layers);
+        let f = PatchSampleF::new(&chans, m.netf_nc, cfg.init, cfg.init_gain, &dev);
+        let adam = AdamConfig::new()
+            .with_beta_1(cfg.beta1 as f32)
+            .with_beta_2(cfg.beta2 as f32)
+            .with_epsilon(cfg.adam_eps as f32);
+        Ok(Trainer {
+            opt_g: adam.init(),
+            opt_d: adam.init(),
+            opt_f: adam.init(),
+            cfg,
+            dev,
+            g,
+            d,
+            f,
+            iter: 0,
+            data,
+        })
+    }
+
+    pub fn iters_per_epoch(&self) -> u64 {
+        self.data.train_a.len().max(self.data.train_b.len()) as u64
+    }
+
+    /// Iterations the whole run takes (epochs, capped by `max_iters`).
+    pub fn total_iters(&self) -> u64 {
+        let full = (self.cfg.n_epochs + self.cfg.n_epochs_decay) as u64 * self.iters_per_epoch();
+        if self.cfg.max_iters > 0 {
+            full.min(self.cfg.max_iters)
+        } else {
+            full
+        }
+    }
+
+    fn iter_rng(&self, iter: u64) -> ChaCha8Rng {
+        let mut r = ChaCha8Rng::seed_from_u64(self.cfg.seed);
+        r.set_stream(iter.wrapping_add(1));
+        r
+    }
+
+    /// The (A, B) pair of iteration `iter`: A in a seeded per-epoch order, B uniform, flips.
+    fn sample(&self, iter: u64) -> (Vec<f32>, Vec<f32>, ChaCha8Rng) {
+        let ipe = self.iters_per_epoch();
+        let epoch = iter / ipe;
+        let mut order: Vec<u64> = (0..ipe).collect();
+        let mut er = ChaCha8Rng::seed_from_u64(self.cfg.seed ^ 0x5eed_0a0a_0a0a_0a0a);
+        er.set_stream(epoch);
+        order.shuffle(&mut er);
+        let a_i = (order[(iter % ipe) as usize] as usize) % self.data.train_a.len();
+        let mut r = self.iter_rng(iter);
+        let b_i = r.random_range(0..self.data.train_b.len());
+        let s = self.data.size;
+        let mut a = self.data.train_a[a_i].data.clone();
+        let mut b = self.data.train_b[b_i].data.clone();
+        if self.cfg.flip {
+            let (ah, av, bh, bv) = (r.random(), r.random(), r.random(), r.random());
+            a = flip(&a, s, ah, av);
+            b = flip(&b, s, bh, bv);
+        }
+        (a, b, r)
+    }
+
+    fn image(&self, v: Vec<f32>) -> Tensor<4> {
+        let s = self.data.size;
+        let c = self.cfg.model.input_nc;
+        // Maps are single-channel; a multi-channel model gets the channel repeated.
+        let v: Vec<f32> = (0..c).flat_map(|_| v.iter().copied()).collect();
+        Tensor::from_data(TensorData::new(v, [1, c, s, s]), &self.dev)
+    }
+
+    /// Anchors for every NCE layer from the source features (random patches or QS-Attn).
+    fn anchors(&self, feats_k: &[Tensor<4>], rng: &mut ChaCha8Rng) -> Vec<Anchors> {
+        feats_k
+            .iter()
+            .enumerate()
+            .map(|(l, f)| {
+                let [_, _, h, w] = f.dims();
+                if self.cfg.qs_mode == QsMode::Global && self.cfg.qs_layers.contains(&l) {
+                    Anchors::Attention(qs_attention(f.clone(), self.cfg.num_patches))
+                } else {
+                    let ids = sample_patch_ids(h * w, self.cfg.num_patches, rng);
+                    let n = ids.len();
+                    Anchors::Patches(Tensor::<1, Int>::from_data(
+                        TensorData::new(ids, [n]),
+                        &self.dev,
+                    ))
+                }
+            })
+            .collect()
+    }
+
+    /// Mean PatchNCE over layers per image of the batch: `[X, Y]` (or `[X]`).
+    fn nce(&self, src_feats: &[Tensor<4>], tgt: Tensor<4>, rng: &mut ChaCha8Rng) -> Vec<Tensor<1>> {
+        let batch = tgt.dims()[0];
+        let feats_q = self.g.encode(tgt, &self.cfg.nce_layers);
+        let anchors = self.anchors(src_feats, rng);
+        let n_layers = self.cfg.nce_layers.len() as f64;
+        let mut per_img: Vec<Option<Tensor<1>>> = vec![None; batch];
+        for (l, ((fq, fk), an)) in feats_q.into_iter().zip(src_feats).zip(&anchors).enumerate() {
+            let k = self.f.forward(l, fk.clone(), an);
+            let q = self.f.forward(l, fq, an);
+            let p = q.dims()[0] / batch;
+            for (b, slot) in per_img.iter_mut().enumerate() {
+                let lb = patch_nce_loss(
+                    q.clone().narrow(0, b * p, p),
+                    k.clone().narrow(0, b * p, p),
+                    1,
+                    self.cfg.nce_t,
+                )
+                .div_scalar(n_layers);
+                *slot = Some(match slot.take() {
+                    Some(s) => s + lb,
+                    None => lb,
+                });
+            }
+        }
+        per_img
+            .into_iter()
+            .map(|t| t.unwrap_or_else(|| Tensor::zeros([1], &self.dev)))
+            .collect()
+    }
+
+    /// One CUT iteration; returns its losses.
+    pub fn step(&mut self) -> StepLosses {
+        let iter = self.iter;
+        let epoch = (iter / self.iters_per_epoch()) as usize;
+        let lr = self.cfg.lr_at_epoch(epoch);
+        let (a, b, mut rng) = self.sample(iter);
+        let real_a = self.image(a);
+        let real_b = self.image(b);
+        let idt = self.cfg.nce_idt;
+        let real = if idt {
+            Tensor::cat(vec![real_a.clone(), real_b.clone()], 0)
+        } else {
+            real_a.clone()
+        };
+        // One G pass gives the translation and the source NCE features.
+        let (fake, feats_k) = self.g.forward_with_taps(real, &self.cfg.nce_layers);
+        let fake_b = fake.clone().narrow(0, 0, 1);
+
+        // D step.
+        let pred_fake = self.d.forward(fake_b.clone().detach());
+        let pred_real = self.d.forward(real_b);
+        let loss_d = (pred_fake.powf_scalar(2.0).mean()
+            + pred_real.sub_scalar(1.0).powf_scalar(2.0).mean())
+        .mul_scalar(0.5);
+        let gd = GradientsParams::from_grads(loss_d.backward(), &self.d);
+        self.d = self.opt_d.step(lr, self.d.clone(), gd);
+
+        // G + F step, D frozen (its gradients are neither computed nor applied).
+        let d_frozen = self.d.clone().no_grad();
+        let loss_gan = d_frozen
+            .forward(fake_b)
+            .sub_scalar(1.0)
+            .powf_scalar(2.0)
+            .mean()
+            .mul_scalar(self.cfg.lambda_gan);
+        let nces = self.nce(&feats_k, fake, &mut rng);
+        let nce_x = nces[0].clone();
+        let nce_y = nces.get(1).cloned();
+        let nce_total = match &nce_y {
+            Some(y) => (nce_x.clone() + y.clone()).mul_scalar(0.5),
+            None => nce_x.clone(),
+        }
+        .mul_scalar(self.cfg.lambda_nce);
+        let total = loss_gan.clone() + nce_total;
+        let mut grads = total.backward();
+        let gg = GradientsParams::from_module(&mut grads, &self.g);
+        let gf = GradientsParams::from_module(&mut grads, &self.f);
+        self.g = self.opt_g.step(lr, self.g.clone(), gg);
+        self.f = self.opt_f.step(lr, self.f.clone(), gf);
+        self.iter += 1;
+        let s = |t: Tensor<1>| t.into_scalar();
+        StepLosses {
+            iter: self.iter,
+            epoch,
+            lr,
+            d: s(loss_d),
+            g_gan: s(loss_gan),
+            nce_x: s(nce_x),
+            nce_y: nce_y.map(s).unwrap_or(0.0),
+            g_total: s(total),
+        }
+    }
+
+    /// The generator's output for one image (values top row first), without autodiff.
+    pub fn translate(&self, data: &[f32]) -> Vec<f32> {
+        let g = self.g.valid();
+        let x = self.image(data.to_vec());
+        let x = Tensor::<4>::from_data(x.into_data(), &self.dev.clone().inner());
+        let y = g.forward(x).narrow(1, 0, 1);
+        y.into_data().try_into_vec_as::<f32>().unwrap_or_default()
+    }
+
+    /// Score the generator on the held-out pairs (testA vs testB/pairedB of the same name).
+    pub fn evaluate(&self) -> EvalReport {
+        let mut rep = EvalReport {
+            iter: self.iter,
+            ..Default::default()
+        };
+        let n = self.data.test_pairs.len();
+        if n == 0 {
+            return rep;
+        }
+        let acc = |dst: &mut MapScore, s: MapScore| {
+            dst.accuracy += s.accuracy / n as f64;
+            dst.wall_iou += s.wall_iou / n as f64;
+            dst.free_iou += s.free_iou / n as f64;
+        };
+        for (i, tgt) in &self.data.test_pairs {
+            let a = &self.data.test_a[*i].data;
+            let out = self.translate(a);
+            acc(&mut rep.input, score(a, &tgt.data));
+            acc(&mut rep.output, score(&out, &tgt.data));
+        }
+        rep.maps = n;
+        rep
+    }
+
+    /// A PNG grid, one row per held-out map (up to 4): input | output | target.
+    pub fn sample_grid(&self) -> Result<Vec<u8>, GanError> {
+        let s = self.data.size;
+        let rows: Vec<(Vec<f32>, Option<Vec<f32>>)> = if self.data.test_pairs.is_empty() {
+            let src = if self.data.test_a.is_empty() {
+                &self.data.train_a
+            } else {
+                &self.data.test_a
+            };
+            src.iter().take(4).map(|m| (m.data.clone(), None)).collect()
+        } else {
+            self.data
+                .test_pairs
+                .iter()
+                .take(4)
+                .map(|(i, t)| (self.data.test_a[*i].data.clone(), Some(t.data.clone())))
+                .collect()
+        };
+        let gap = 4;
+        let w = 3 * s + 2 * gap;
+        let h = rows.len() * s + rows.len().saturating_sub(1) * gap;
+        let mut img = vec![-1.0f32; w * h];
+        for (r, (a, t)) in rows.iter().enumerate() {
+            let out = self.translate(a);
+            let tiles = [Some(a.clone()), Some(out), t.clone()];
+            for (c, tile) in tiles.iter().enumerate() {
+                let Some(tile) = tile else { continue };
+                for y in 0..s {
+                    let dst = (r * (s + gap) + y) * w + c * (s + gap);
+                    img[dst..dst + s].copy_from_slice(&tile[y * s..(y + 1) * s]);
+                }
+            }
+        }
+        encode_png(w, h, &img)
+    }
+
+    /// Write a checkpoint into `run/checkpoint/` (built in `checkpoint.tmp/`, then swapped in)
+    /// and the inference generator `run/generator.bpk` + `run/generator.json`.
+    pub fn save_checkpoint(&self, run: &Path) -> Result<(), GanError> {
+        let tmp = run.join("checkpoint.tmp");
+        let fin = run.join("checkpoint");
+        let old = run.join("checkpoint.old");
+        if tmp.exists() {
+            std::fs::remove_dir_all(&tmp).map_err(|e| GanError::io(&tmp, e))?;
+        }
+        std::fs::create_dir_all(&tmp).map_err(|e| GanError::io(&tmp, e))?;
+        save_module(&self.g, &tmp.join("generator.bpk"))?;
+        save_module(&self.d, &tmp.join("discriminator.bpk"))?;
+        save_module(&self.f, &tmp.join("patch_f.bpk"))?;
+        for (name, o) in [
+            ("optim_g.bpk", &self.opt_g),
+            ("optim_d.bpk", &self.opt_d),
+            ("optim_f.bpk", &self.opt_f),
+        ] {
+            let p = tmp.join(name);
+            let bytes = o.into_bytes().map_err(|e| GanError::weights(&p, format!("{e:?}")))?;
+            write_atomic(&p, &bytes)?;
+        }
+        let cfg = serde_json::to_vec_pretty(&self.cfg).map_err(|e| GanError::Shape(e.to_string()))?;
+        write_atomic(&tmp.join("config.json"), &cfg)?;
+        let st = serde_json::to_vec(&State { iter: self.iter }).map_err(|e| GanError::Shape(e.to_string()))?;
+        write_atomic(&tmp.join("state.json"), &st)?;
+        if old.exists() {
+            std::fs::remove_dir_all(&old).map_err(|e| GanError::io(&old, e))?;
+        }
+        if fin.exists() {
+            std::fs::rename(&fin, &old).map_err(|e| GanError::io(&fin, e))?;
+        }
+        std::fs::rename(&tmp, &fin).map_err(|e| GanError::io(&fin, e))?;
+        if old.exists() {
+            std::fs::remove_dir_all(&old).map_err(|e| GanError::io(&old, e))?;
+        }
+        save_generator(&self.g, &self.cfg.model, &run.join("generator.bpk"))
+    }
+
+    /// Continue from `run/checkpoint/` (or `checkpoint.old/` if a swap was interrupted). The
+    /// config stored in the checkpoint is used, except `max_iters` etc. from `cfg` when given.
+    pub fn resume(run: &Path, cfg: Option<GanConfig>, data: Dataset, dev: Device) -> Result<Self, GanError> {
+        let dir = [run.join("checkpoint"), run.join("checkpoint.old")]
+            .into_iter()
+            .find(|d| d.join("state.json").is_file())
+            .ok_or_else(|| {
+                GanError::Dataset(format!(
+                    "{}: no checkpoint/state.json to resume from",
+                    run.display()
+                ))
+            })?;
+        let saved = GanConfig::load(&dir.join("config.json"))?;
+        let cfg = match cfg {
+            Some(c) if c.model != saved.model || c.nce_layers != saved.nce_layers => {
+                return Err(GanError::Config {
+                    path: dir.join("config.json").display().to_string(),
+                    msg: "the given config's network shapes differ from the checkpoint's".into(),
+                });
+            }
+            Some(c) => c,
+            None => saved,
+        };
+        let st_path = dir.join("state.json");
+        let st: State = serde_json::from_slice(
+            &std::fs::read(&st_path).map_err(|e| GanError::io(&st_path, e))?,
+        )
+        .map_err(|e| GanError::Config {
+            path: st_path.display().to_string(),
+            msg: e.to_string(),
+        })?;
+        let mut t = Trainer::new(cfg, data, dev)?;
+        t.g = load_module(t.g, &dir.join("generator.bpk"))?;
+        t.d = load_module(t.d, &dir.join("discriminator.bpk"))?;
+        t.f = load_module(t.f, &dir.join("patch_f.bpk"))?;
+        let load_opt = |o: ModuleOptimizer, name: &str| -> Result<ModuleOptimizer, GanError> {
+            let p = dir.join(name);
+            let b = std::fs::read(&p).map_err(|e| GanError::io(&p, e))?;
+            o.from_bytes(Bytes::from_bytes_vec(b))
+                .map_err(|e| GanError::weights(&p, format!("{e:?}")))
+        };
+        let adam = || {
+            AdamConfig::new()
+                .with_beta_1(t.cfg.beta1 as f32)
+                .with_beta_2(t.cfg.beta2 as f32)
+                .with_epsilon(t.cfg.adam_eps as f32)
+                .init()
+        };
+        t.opt_g = load_opt(adam(), "optim_g.bpk")?;
+        t.opt_d = load_opt(adam(), "optim_d.bpk")?;
+        t.opt_f = load_opt(adam(), "optim_f.bpk")?;
+        t.iter = st.iter;
+        Ok(t)
+    }
+}
+
+/// Keep only the log lines of iterations `<= iter` (after a resume), then append from there.
+pub fn truncate_log(path: &Path, iter: u64) -> Result<(), GanError> {
+    if !path.is_file() {
+        return Ok(());
+    }
+    let text = std::fs::read_to_string(path).map_err(|e| GanError::io(path, e))?;
+    let kept: String = text
+        .lines()
+        .filter(|l| {
+            serde_json::from_str::<serde_json::Value>(l)
+                .ok()
+                .and_then(|v| v.get("iter").and_then(|i| i.as_u64()))
+                .is_some_and(|i| i <= iter)
+        })
+        .map(|l| format!("{l}\n"))
+        .collect();
+    write_atomic(path, kept.as_bytes())
+}
+
+/// Append one JSON line.
+pub fn append_jsonl(path: &Path, v: &impl Serialize) -> Result<(), GanError> {
+    let mut f = std::fs::OpenOptions::new()
+        .create(true)
+        .append(true)
+        .open(path)
+        .map_err(|e| GanError::io(path, e))?;
+    let line = serde_json::to_string(v).map_err(|e| GanError::Shape(e.to_string()))?;
+    writeln!(f, "{line}").map_err(|e| GanError::io(path, e))
+}
+
+/// Files a run folder holds.
+pub fn run_paths(run: &Path) -> (PathBuf, PathBuf, PathBuf) {
+    (run.join("losses.jsonl"), run.join("eval.jsonl"), run.join("samples"))
+}
