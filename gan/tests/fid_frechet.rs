@@ -54,7 +54,10 @@ fn distance_of_a_set_with_itself_is_zero() {
         let s = FeatureStats::from_rows(&rows).unwrap();
         let dist = frechet_distance(&s, &s).unwrap();
         let scale = s.cov.trace();
-        assert!(dist.abs() < 1e-9 * scale, "n={n} d={d}: {dist} (trace {scale})");
+        assert!(
+            dist.abs() < 1e-9 * scale,
+            "n={n} d={d}: {dist} (trace {scale})"
+        );
     }
     // A different set is not at distance 0.
     let a = FeatureStats::from_rows(&random_rows(&mut rng, 80, 12, 0.0)).unwrap();
@@ -84,7 +87,10 @@ fn diagonal_gaussians_match_the_closed_form() {
             .map(|(a, b)| a + b - 2.0 * (a * b).sqrt())
             .sum::<f64>();
     let got = frechet_distance(&s1, &s2).unwrap();
-    assert!((got - expected).abs() < 1e-10 * expected, "{got} vs {expected}");
+    assert!(
+        (got - expected).abs() < 1e-10 * expected,
+        "{got} vs {expected}"
+    );
     // Rotating both Gaussians by the same orthogonal matrix changes nothing.
     let q = nalgebra::Rotation3::from_euler_angles(0.3, -0.7, 1.1).into_inner();
     let mut r = DMatrix::<f64>::identity(5, 5);
@@ -95,7 +101,10 @@ fn diagonal_gaussians_match_the_closed_form() {
         n: s.n,
     };
     let got_rot = frechet_distance(&rot(&s1), &rot(&s2)).unwrap();
-    assert!((got_rot - expected).abs() < 1e-9 * expected, "{got_rot} vs {expected}");
+    assert!(
+        (got_rot - expected).abs() < 1e-9 * expected,
+        "{got_rot} vs {expected}"
+    );
 }
 
 #[test]

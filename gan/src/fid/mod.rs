@@ -2,14 +2,34 @@
 //!
 //! * [`frechet`]: feature statistics and the Fréchet distance (symmetric eigendecompositions
 //!   in f64, validated against pytorch-fid's `scipy.linalg.sqrtm` route).
+//! * [`inception`]: pytorch-fid's FID Inception-v3 (2048-d pool3 features) in Burn.
+//! * [`weights`]: its parameters from pytorch-fid's `.pth` checkpoint, or from a seeded hash
+//!   (`fd_random_inception` when no checkpoint is given; never called FID).
 pub mod frechet;
+pub mod inception;
+pub mod weights;
+
+use std::path::Path;
 
 pub use frechet::{FeatureStats, frechet_distance};
+pub use inception::{FEATURE_DIM, FidInception, GrayImage, INPUT_SIZE};
+pub use weights::{HashWeights, PthWeights, WeightSource};
 
 #[derive(Debug, thiserror::Error)]
 pub enum FidError {
     #[error("features: {0}")]
     Features(String),
+    #[error("Inception weights: {0}")]
+    Weights(String),
     #[error("{path}: {msg}")]
     File { path: String, msg: String },
+}
+
+impl FidError {
+    pub(crate) fn file(path: &Path, msg: impl std::fmt::Display) -> Self {
+        FidError::File {
+            path: path.display().to_string(),
+            msg: msg.to_string(),
+        }
+    }
 }
