@@ -1,0 +1,142 @@
+//! A tiny CUT run: losses go down, resume continues bit-for-bit, save → load is exact.
+use std::path::Path;
+
+use burn::tensor::Device;
+use gan::bootstrap::damage;
+use gan::data::{Dataset, encode_png};
+use gan::train::{load_module, save_module};
+use gan::{GanConfig, Generator, InitType, ModelConfig, QsMode, Trainer};
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+
+const S: usize = 32;
+
+/// Flex keeps one process-wide RNG, so tests that initialise networks take turns.
+static RNG_LOCK: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
+fn lock() -> std::sync::MutexGuard<'static, ()> {
+    RNG_LOCK.lock().unwrap_or_else(|e| e.into_inner())
+}
+
+/// A room map: free inside `[x0,x1)×[y0,y1)`, 1-cell walls around, unknown outside.
+fn room(x0: usize, y0: usize, x1: usize, y1: usize) -> Vec<f32> {
+    let mut m = vec![0.0f32; S * S];
+    for y in y0 - 1..=y1 {
+        for x in x0 - 1..=x1 {
+            let inside = x >= x0 && x < x1 && y >= y0 && y < y1;
+            m[y * S + x] = if inside { 1.0 } else { -1.0 };
+        }
+    }
+    m
+}
+
+fn write_dataset(root: &Path) {
+    let mut rng = ChaCha8Rng::seed_from_u64(3);
+    let rooms = [(3, 3, 20, 28), (5, 8, 29, 22), (2, 2, 30, 30), (10, 4, 24, 27), (4, 12, 28, 19)];
+    for (i, r) in rooms.iter().enumerate() {
+        let b = room(r.0, r.1, r.2, r.3);
+        let a = damage(&b, S, &mut rng);
+        let split = if i < 4 { ("trainA", "trainB") } else { ("testA", "testB") };
+        for (dir, img) in [(split.0, &a), (split.1, &b)] {
+            let p = root.join(dir);
+            std::fs::create_dir_all(&p).unwrap();
+            std::fs::write(p.join(format!("m{i}.png")), encode_png(S, S, img).unwrap()).unwrap();
+        }
+    }
+}
+
+fn tiny() -> GanConfig {
+    GanConfig {
+        model: ModelConfig {
+            input_nc: 1,
+            output_nc: 1,
+            ngf: 4,
+            n_blocks: 1,
+            ndf: 4,
+            n_layers_d: 2,
+            size: S,
+            netf_nc: 16,
+        },
+        nce_layers: vec![0, 4, 8, 12],
+        qs_layers: vec![3],
+        qs_mode: QsMode::Global,
+        num_patches: 16,
+        lr: 2e-3,
+        n_epochs: 100,
+        n_epochs_decay: 0,
+        seed: 11,
+        ..GanConfig::default()
+    }
+}
+
+fn dev() -> Device {
+    Device::flex().autodiff()
+}
+
+#[test]
+fn short_overfit_run_lowers_the_losses() {
+    let _guard = lock();
+    let dir = tempfile::tempdir().unwrap();
+    write_dataset(dir.path());
+    let data = Dataset::open(dir.path(), S).unwrap();
+    assert_eq!((data.train_a.len(), data.test_pairs.len()), (4, 1));
+    let mut t = Trainer::new(tiny(), data, dev()).unwrap();
+    let losses: Vec<_> = (0..120).map(|_| t.step()).collect();
+    let mean = |r: std::ops::Range<usize>, f: &dyn Fn(&gan::StepLosses) -> f32| {
+        losses[r.clone()].iter().map(f).sum::<f32>() / r.len() as f32
+    };
+    let (nce0, nce1) = (mean(0..10, &|l| l.nce_x + l.nce_y), mean(110..120, &|l| l.nce_x + l.nce_y));
+    let (d0, d1) = (mean(0..10, &|l| l.d), mean(110..120, &|l| l.d));
+    assert!(nce1 < 0.8 * nce0, "NCE {nce0} → {nce1}");
+    assert!(d1 < d0, "D {d0} → {d1}");
+    assert!(losses.iter().all(|l| l.g_total.is_finite()));
+    assert_eq!(t.iter, 120);
+}
+
+#[test]
+fn resume_continues_exactly() {
+    let _guard = lock();
+    let dir = tempfile::tempdir().unwrap();
+    write_dataset(dir.path());
+    let run = dir.path().join("run");
+    let data = Dataset::open(dir.path(), S).unwrap();
+    let mut straight = Trainer::new(tiny(), data.clone(), dev()).unwrap();
+    let all: Vec<_> = (0..6).map(|_| straight.step()).collect();
+
+    let mut first = Trainer::new(tiny(), data.clone(), dev()).unwrap();
+    for _ in 0..3 {
+        first.step();
+    }
+    first.save_checkpoint(&run).unwrap();
+    drop(first);
+    let mut resumed = Trainer::resume(&run, None, data, dev()).unwrap();
+    assert_eq!(resumed.iter, 3);
+    let rest: Vec<_> = (0..3).map(|_| resumed.step()).collect();
+    assert_eq!(&all[3..], &rest[..], "resumed losses differ from the uninterrupted run");
+    assert!(run.join("generator.bpk").is_file() && run.join("generator.json").is_file());
+}
+
+#[test]
+fn save_then_load_gives_identical_outputs() {
+    let _guard = lock();
+    let dir = tempfile::tempdir().unwrap();
+    let cfg = tiny();
+    let d = Device::flex();
+    let g = Generator::new(&cfg.model, InitType::Normal, 0.3, &d);
+    let p = dir.path().join("g.bpk");
+    save_module(&g, &p).unwrap();
+    // A differently initialised net, then loaded: outputs must be identical.
+    d.seed(999);
+    let other = Generator::new(&cfg.model, InitType::Normal, 0.3, &d);
+    let x = burn::tensor::Tensor::<4>::random([1, 1, S, S], burn::tensor::Distribution::Normal(0.0, 1.0), &d);
+    let before: Vec<f32> = other.forward(x.clone()).into_data().try_into_vec_as::<f32>().unwrap();
+    let loaded = load_module(other, &p).unwrap();
+    let want: Vec<f32> = g.forward(x.clone()).into_data().try_into_vec_as::<f32>().unwrap();
+    let got: Vec<f32> = loaded.forward(x).into_data().try_into_vec_as::<f32>().unwrap();
+    assert_eq!(want, got);
+    assert_ne!(before, want, "the fresh net should differ before loading");
+    // A bad file is an error naming it, not a panic.
+    std::fs::write(dir.path().join("bad.bpk"), b"nope").unwrap();
+    let err = load_module(loaded, &dir.path().join("bad.bpk")).err().unwrap();
+    assert!(err.to_string().contains("bad.bpk"), "{err}");
+}
