@@ -1,0 +1,247 @@
+//! Observed-map building: log-odds fusion (Cartographer-style) or PseudoSLAM's overwrite, with
+//! running counters so coverage and newly observed cells cost nothing per step.
+
+use ogm::{Cell, GridMeta, Thresholds, TrinaryGrid, logit, sigmoid};
+
+use crate::config::{MapConfig, MapUpdate};
+
+/// Value stored by overwrite mode (any |l| above the thresholds' logits works).
+const OVERWRITE_L: f32 = 8.0;
+
+#[derive(Clone, Debug)]
+pub struct MapBuilder {
+    meta: GridMeta,
+    mode: MapUpdate,
+    l_hit: f32,
+    l_miss: f32,
+    l_min: f32,
+    l_max: f32,
+    thresholds: Thresholds,
+    logodds: Vec<f32>,
+    observed: Vec<bool>,
+    touched: Vec<u32>,
+    scan_id: u32,
+    n_observed: usize,
+    n_observed_plan: usize,
+}
+
+impl MapBuilder {
+    pub fn new(meta: GridMeta, cfg: &MapConfig) -> Self {
+        MapBuilder {
+            meta,
+            mode: cfg.update,
+            l_hit: logit(cfg.p_hit) as f32,
+            l_miss: logit(cfg.p_miss) as f32,
+            l_min: logit(cfg.p_min) as f32,
+            l_max: logit(cfg.p_max) as f32,
+            thresholds: Thresholds {
+                occupied: cfg.occupied_threshold,
+                free: cfg.free_threshold,
+            },
+            logodds: vec![0.0; meta.len()],
+            observed: vec![false; meta.len()],
+            touched: vec![0; meta.len()],
+            scan_id: 0,
+            n_observed: 0,
+            n_observed_plan: 0,
+        }
+    }
+
+    pub fn clear(&mut self) {
+        self.logodds.iter_mut().for_each(|l| *l = 0.0);
+        self.observed.iter_mut().for_each(|o| *o = false);
+        self.touched.iter_mut().for_each(|t| *t = 0);
+        self.scan_id = 0;
+        self.n_observed = 0;
+        self.n_observed_plan = 0;
+    }
+
+    pub fn meta(&self) -> &GridMeta {
+        &self.meta
+    }
+
+    /// Cells observed at least once.
+    pub fn n_observed(&self) -> usize {
+        self.n_observed
+    }
+
+    /// Observed cells that are free space of the plan.
+    pub fn n_observed_plan(&self) -> usize {
+        self.n_observed_plan
+    }
+
+    pub fn observed(&self) -> &[bool] {
+        &self.observed
+    }
+
+    pub fn begin_scan(&mut self) {
+        self.scan_id = self.scan_id.wrapping_add(1);
+        if self.scan_id == 0 {
+            self.touched.iter_mut().for_each(|t| *t = 0);
+            self.scan_id = 1;
+        }
+    }
+
+    /// Record an observation of cell (ix, iy): `occupied` or free. `plan_free` is the clean
+    /// map's free mask, for the coverage counter. Out-of-grid cells are ignored.
+    #[inline]
+    pub fn observe(&mut self, ix: i64, iy: i64, occupied: bool, plan_free: &[bool]) {
+        if ix < 0 || iy < 0 || ix as usize >= self.meta.width || iy as usize >= self.meta.height {
+            return;
+        }
+        let i = iy as usize * self.meta.width + ix as usize;
+        match self.mode {
+            MapUpdate::LogOdds => {
+                if self.touched[i] == self.scan_id {
+                    return;
+                }
+                self.touched[i] = self.scan_id;
+                let d = if occupied { self.l_hit } else { self.l_miss };
+                self.logodds[i] = (self.logodds[i] + d).clamp(self.l_min, self.l_max);
+            }
+            MapUpdate::Overwrite => {
+                self.logodds[i] = if occupied { OVERWRITE_L } else { -OVERWRITE_L };
+            }
+        }
+        if !self.observed[i] {
+            self.observed[i] = true;
+            self.n_observed += 1;
+            if plan_free[i] {
+                self.n_observed_plan += 1;
+            }
+        }
+    }
+
+    /// Insert one beam in continuous cell coordinates: free cells from `o` to `e`, and the end
+    /// cell occupied when `hit`. Call [`Self::begin_scan`] once per scan, and insert all hits of a
+    /// scan before its rays in log-odds mode (use [`Self::insert_scan`]).
+    fn ray(&mut self, o: (f64, f64), e: (f64, f64), hit: bool, plan_free: &[bool]) {
+        let end = (e.0.floor() as i64, e.1.floor() as i64);
+        for c in ogm::ray_cells(o.0, o.1, e.0, e.1) {
+            if hit && c == end {
+                break;
+            }
+            self.observe(c.0, c.1, false, plan_free);
+        }
+    }
+
+    /// One scan from world point `origin` to beam ends (world metres) with hit flags.
+    /// Log-odds: hits first so a scan's own rays never erase its hits (Cartographer's order);
+    /// overwrite: rays first, then hits, so within a scan the walls win.
+    pub fn insert_scan(
+        &mut self,
+        origin: [f64; 2],
+        ends: &[[f64; 2]],
+        hits: &[bool],
+        plan_free: &[bool],
+    ) {
+        self.begin_scan();
+        let (ox, oy, r) = (self.meta.origin.x, self.meta.origin.y, self.meta.resolution);
+        let g = |p: [f64; 2]| ((p[0] - ox) / r, (p[1] - oy) / r);
+        let o = g(origin);
+        let hit_cell = |p: [f64; 2]| {
+            let e = g(p);
+            (e.0.floor() as i64, e.1.floor() as i64)
+        };
+        if self.mode == MapUpdate::LogOdds {
+            for (e, &h) in ends.iter().zip(hits) {
+                if h {
+                    let c = hit_cell(*e);
+                    self.observe(c.0, c.1, true, plan_free);
+                }
+            }
+        }
+        for (e, &h) in ends.iter().zip(hits) {
+            self.ray(o, g(*e), h, plan_free);
+        }
+        if self.mode == MapUpdate::Overwrite {
+            for (e, &h) in ends.iter().zip(hits) {
+                if h {
+                    let c = hit_cell(*e);
+                    self.observe(c.0, c.1, true, plan_free);
+                }
+            }
+        }
+    }
+
+    pub fn cell(&self, i: usize) -> Cell {
+        if !self.observed[i] {
+            return Cell::Unknown;
+        }
+        self.thresholds.classify(sigmoid(self.logodds[i] as f64))
+    }
+
+    /// Trinary export.
+    pub fn to_trinary(&self) -> TrinaryGrid {
+        let data = (0..self.meta.len()).map(|i| self.cell(i)).collect();
+        TrinaryGrid::from_vec(self.meta, data)
+            .unwrap_or_else(|| TrinaryGrid::new(self.meta, Cell::Unknown))
+    }
+
+    /// Occupancy probabilities (NaN where never observed).
+    pub fn probabilities(&self) -> ogm::ProbGrid {
+        let data = self
+            .logodds
+            .iter()
+            .zip(&self.observed)
+            .map(|(&l, &o)| {
+                if o {
+                    sigmoid(l as f64) as f32
+                } else {
+                    f32::NAN
+                }
+            })
+            .collect();
+        ogm::ProbGrid::from_vec(self.meta, data)
+            .unwrap_or_else(|| ogm::ProbGrid::new(self.meta, f32::NAN))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use ogm::Pose2;
+
+    fn cfg(update: MapUpdate) -> MapConfig {
+        MapConfig {
+            update,
+            p_hit: 0.55,
+            p_miss: 0.49,
+            p_min: 0.1,
+            p_max: 0.9,
+            occupied_threshold: 0.5,
+            free_threshold: 0.5,
+        }
+    }
+
+    #[test]
+    fn log_odds_one_scan_marks_ray_free_and_hit_occupied() {
+        let meta = GridMeta::new(10, 3, 0.1, Pose2::default());
+        let plan = vec![true; 30];
+        let mut m = MapBuilder::new(meta, &cfg(MapUpdate::LogOdds));
+        m.insert_scan([0.05, 0.15], &[[0.55, 0.15]], &[true], &plan);
+        let t = m.to_trinary();
+        for ix in 0..5 {
+            assert_eq!(t.get(ix, 1), Some(&Cell::Free));
+        }
+        assert_eq!(t.get(5, 1), Some(&Cell::Occupied));
+        assert_eq!(t.get(6, 1), Some(&Cell::Unknown));
+        assert_eq!(m.n_observed(), 6);
+        // Five misses (−0.04 each) do not cancel one hit (+0.2), six do.
+        for _ in 0..6 {
+            m.insert_scan([0.05, 0.15], &[[0.95, 0.15]], &[false], &plan);
+        }
+        assert_eq!(m.to_trinary().get(5, 1), Some(&Cell::Free));
+    }
+
+    #[test]
+    fn overwrite_takes_the_latest_value() {
+        let meta = GridMeta::new(10, 3, 0.1, Pose2::default());
+        let plan = vec![false; 30];
+        let mut m = MapBuilder::new(meta, &cfg(MapUpdate::Overwrite));
+        m.insert_scan([0.05, 0.15], &[[0.55, 0.15]], &[true], &plan);
+        m.insert_scan([0.05, 0.15], &[[0.95, 0.15]], &[false], &plan);
+        assert_eq!(m.to_trinary().get(5, 1), Some(&Cell::Free));
+        assert_eq!(m.n_observed_plan(), 0);
+    }
+}

@@ -1,0 +1,534 @@
+//! The simulated world of one plan: ground-truth raster, clean plan map, wall segments,
+//! optional random furniture.
+
+use houseexpo::Plan;
+use ogm::{Cell, GridMeta, Pose2, TrinaryGrid};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
+use crate::SimError;
+use crate::config::{Engine, SimConfig};
+use crate::segments::{Segment, SegmentIndex};
+
+/// PseudoSLAM's obstacle border: 1 px from the JSON reader plus 10 px of padding, on the low
+/// side of each axis; the high side gets 10 (the reader's canvas ends on the polygon's last
+/// lattice row/column).
+const PSEUDO_PAD_LOW: i64 = 11;
+const PSEUDO_PAD_HIGH: i64 = 10;
+
+#[derive(Clone, Debug)]
+pub struct World {
+    plan_id: String,
+    engine: Engine,
+    meta: GridMeta,
+    /// Ground truth: true where the robot and the laser meet an obstacle (outside, walls, furniture).
+    occupied: Vec<bool>,
+    /// Cells inside the plan polygon (the clean map's free space; furniture not removed).
+    plan_free: Vec<bool>,
+    n_plan_free: usize,
+    index: SegmentIndex,
+    furniture: Vec<Vec<[f64; 2]>>,
+    /// PseudoSLAM engine: the disc patch of `make_circle(r)` as (dx, dy) cell offsets.
+    crash_patch: Vec<(i64, i64)>,
+    radius_px: i64,
+}
+
+impl World {
+    /// Build the world of `plan` at the config's resolution; furniture is drawn from `seed`.
+    pub fn from_plan(plan: &Plan, cfg: &SimConfig, seed: u64) -> Result<World, SimError> {
+        cfg.validate()?;
+        let plan_err = |m: String| SimError::Plan {
+            plan: plan.id.clone(),
+            message: m,
+        };
+        if plan.verts.len() < 3 {
+            return Err(plan_err(format!(
+                "needs at least 3 vertices, has {}",
+                plan.verts.len()
+            )));
+        }
+        if plan
+            .verts
+            .iter()
+            .any(|v| !(v[0].is_finite() && v[1].is_finite()))
+        {
+            return Err(plan_err("has a non-finite vertex coordinate".into()));
+        }
+        let res = cfg.resolution_m;
+        let (meta, poly_cells, poly_world, lattice) = match cfg.engine {
+            Engine::Exact => {
+                let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
+                for v in &plan.verts {
+                    for k in 0..2 {
+                        lo[k] = lo[k].min(v[k]);
+                        hi[k] = hi[k].max(v[k]);
+                    }
+                }
+                let w = ((hi[0] - lo[0] + 2.0 * cfg.margin_m) / res).ceil().max(1.0);
+                let h = ((hi[1] - lo[1] + 2.0 * cfg.margin_m) / res).ceil().max(1.0);
+                check_size(plan, cfg, w, h)?;
+                let origin = Pose2::new(lo[0] - cfg.margin_m, lo[1] - cfg.margin_m, 0.0);
+                let meta = GridMeta::new(w as usize, h as usize, res, origin);
+                // Cell-centre coordinates: the centre of cell i sits at i.
+                let cells: Vec<[f64; 2]> = plan
+                    .verts
+                    .iter()
+                    .map(|v| [(v[0] - origin.x) / res - 0.5, (v[1] - origin.y) / res - 0.5])
+                    .collect();
+                (meta, cells, plan.verts.clone(), false)
+            }
+            Engine::Pseudoslam => {
+                let m2p = cfg.meter2pixel();
+                // Truncation toward zero after an f64 multiply, as NumPy's astype(int).
+                let px: Vec<[i64; 2]> = plan
+                    .verts
+                    .iter()
+                    .map(|v| [(v[0] * m2p) as i64, (v[1] * m2p) as i64])
+                    .collect();
+                let xmin = px.iter().map(|p| p[0]).min().unwrap_or(0);
+                let xmax = px.iter().map(|p| p[0]).max().unwrap_or(0);
+                let ymin = px.iter().map(|p| p[1]).min().unwrap_or(0);
+                let ymax = px.iter().map(|p| p[1]).max().unwrap_or(0);
+                let w = (xmax - xmin + 1 + PSEUDO_PAD_LOW + PSEUDO_PAD_HIGH) as f64;
+                let h = (ymax - ymin + 1 + PSEUDO_PAD_LOW + PSEUDO_PAD_HIGH) as f64;
+                check_size(plan, cfg, w, h)?;
+                let origin = Pose2::new(
+                    ((xmin - PSEUDO_PAD_LOW) as f64 - 0.5) / m2p,
+                    ((ymin - PSEUDO_PAD_LOW) as f64 - 0.5) / m2p,
+                    0.0,
+                );
+                let meta = GridMeta::new(w as usize, h as usize, 1.0 / m2p, origin);
+                let cells: Vec<[f64; 2]> = px
+                    .iter()
+                    .map(|p| {
+                        [
+                            (p[0] - xmin + PSEUDO_PAD_LOW) as f64,
+                            (p[1] - ymin + PSEUDO_PAD_LOW) as f64,
+                        ]
+                    })
+                    .collect();
+                let world: Vec<[f64; 2]> = px
+                    .iter()
+                    .map(|p| [p[0] as f64 / m2p, p[1] as f64 / m2p])
+                    .collect();
+                (meta, cells, world, true)
+            }
+        };
+        let mut plan_free = vec![false; meta.len()];
+        fill_polygon(
+            &poly_cells,
+            meta.width,
+            meta.height,
+            lattice,
+            &mut plan_free,
+            true,
+        );
+        let n_plan_free = plan_free.iter().filter(|&&f| f).count();
+        if n_plan_free == 0 {
+            return Err(plan_err(format!("has no free cell at resolution {res} m")));
+        }
+        let mut segments: Vec<Segment> = (0..poly_world.len())
+            .map(|i| Segment {
+                a: poly_world[i],
+                b: poly_world[(i + 1) % poly_world.len()],
+                wall: true,
+            })
+            .filter(|s| s.length() > 0.0)
+            .collect();
+        let size = [meta.width as f64 * res, meta.height as f64 * res];
+        let origin = [meta.origin.x, meta.origin.y];
+        let bucket = (8.0 * res).max(0.25);
+        let mut occupied: Vec<bool> = plan_free.iter().map(|f| !f).collect();
+
+        let mut furniture = Vec::new();
+        if cfg.furniture.count > 0 {
+            let walls = SegmentIndex::new(segments.clone(), origin, size, bucket);
+            let mut rng = ChaCha8Rng::seed_from_u64(seed ^ 0x5eed_f00d);
+            let mut placed: Vec<([f64; 2], f64)> = Vec::new();
+            let f = &cfg.furniture;
+            for _ in 0..f.count {
+                for _try in 0..200 {
+                    let a = rng.random_range(f.min_size_m..=f.max_size_m) * 0.5;
+                    let b = rng.random_range(f.min_size_m..=f.max_size_m) * 0.5;
+                    let round = rng.random_bool(1.0 / 3.0);
+                    let theta = rng.random_range(0.0..std::f64::consts::TAU);
+                    let c = [
+                        origin[0] + rng.random_range(0.0..size[0]),
+                        origin[1] + rng.random_range(0.0..size[1]),
+                    ];
+                    let reach = if round { a } else { a.hypot(b) };
+                    let Some((ix, iy)) = meta.world_to_cell(c[0], c[1]) else {
+                        continue;
+                    };
+                    if !plan_free[meta.index(ix, iy)]
+                        || walls.min_distance(c, reach + f.clearance_m) < reach + f.clearance_m
+                    {
+                        continue;
+                    }
+                    if placed
+                        .iter()
+                        .any(|(p, r)| (p[0] - c[0]).hypot(p[1] - c[1]) < r + reach + f.clearance_m)
+                    {
+                        continue;
+                    }
+                    let poly: Vec<[f64; 2]> = if round {
+                        (0..16)
+                            .map(|k| {
+                                let t = k as f64 * std::f64::consts::TAU / 16.0;
+                                [c[0] + a * t.cos(), c[1] + a * t.sin()]
+                            })
+                            .collect()
+                    } else {
+                        let (s, co) = theta.sin_cos();
+                        [[-a, -b], [a, -b], [a, b], [-a, b]]
+                            .iter()
+                            .map(|p| [c[0] + co * p[0] - s * p[1], c[1] + s * p[0] + co * p[1]])
+                            .collect()
+                    };
+                    placed.push((c, reach));
+                    furniture.push(poly);
+                    break;
+                }
+            }
+            for poly in &furniture {
+                let cells: Vec<[f64; 2]> = poly
+                    .iter()
+                    .map(|v| {
+                        [
+                            (v[0] - meta.origin.x) / res - 0.5,
+                            (v[1] - meta.origin.y) / res - 0.5,
+                        ]
+                    })
+                    .collect();
+                fill_polygon(&cells, meta.width, meta.height, false, &mut occupied, true);
+                for i in 0..poly.len() {
+                    segments.push(Segment {
+                        a: poly[i],
+                        b: poly[(i + 1) % poly.len()],
+                        wall: false,
+                    });
+                }
+            }
+        }
+        let index = SegmentIndex::new(segments, origin, size, bucket);
+        let radius_px = (cfg.robot.radius_m * cfg.meter2pixel()).round_ties_even() as i64;
+        let crash_patch = if cfg.engine == Engine::Pseudoslam {
+            make_circle(radius_px)
+        } else {
+            Vec::new()
+        };
+        Ok(World {
+            plan_id: plan.id.clone(),
+            engine: cfg.engine,
+            meta,
+            occupied,
+            plan_free,
+            n_plan_free,
+            index,
+            furniture,
+            crash_patch,
+            radius_px,
+        })
+    }
+
+    pub fn plan_id(&self) -> &str {
+        &self.plan_id
+    }
+    pub fn engine(&self) -> Engine {
+        self.engine
+    }
+    pub fn meta(&self) -> &GridMeta {
+        &self.meta
+    }
+    pub fn segments(&self) -> &[Segment] {
+        self.index.segments()
+    }
+    pub fn index(&self) -> &SegmentIndex {
+        &self.index
+    }
+    pub fn furniture(&self) -> &[Vec<[f64; 2]>] {
+        &self.furniture
+    }
+    /// Ground-truth obstacle flags, row-major, row 0 at the bottom.
+    pub fn occupied(&self) -> &[bool] {
+        &self.occupied
+    }
+    pub fn plan_free(&self) -> &[bool] {
+        &self.plan_free
+    }
+    pub fn n_plan_free(&self) -> usize {
+        self.n_plan_free
+    }
+    /// Cells free in the ground truth (plan free minus furniture).
+    pub fn n_free(&self) -> usize {
+        self.occupied.iter().filter(|&&o| !o).count()
+    }
+
+    pub fn is_occupied_cell(&self, ix: i64, iy: i64) -> bool {
+        match self.meta.checked(ix, iy) {
+            Some((x, y)) => self.occupied[self.meta.index(x, y)],
+            None => true,
+        }
+    }
+
+    /// The ground truth as a trinary map (free / occupied, nothing unknown).
+    pub fn ground_truth(&self) -> TrinaryGrid {
+        let data = self
+            .occupied
+            .iter()
+            .map(|&o| if o { Cell::Occupied } else { Cell::Free })
+            .collect();
+        TrinaryGrid::from_vec(self.meta, data)
+            .unwrap_or_else(|| TrinaryGrid::new(self.meta, Cell::Unknown))
+    }
+
+    /// The complete clean map of the plan: free inside the polygon, occupied on the cells just
+    /// outside it (8-neighbours of free cells: the walls as a floor plan draws them), unknown
+    /// beyond. Furniture is clutter, not plan, so it is not in it.
+    pub fn clean_map(&self) -> TrinaryGrid {
+        let (w, h) = (self.meta.width, self.meta.height);
+        let mut out = vec![Cell::Unknown; w * h];
+        for iy in 0..h {
+            for ix in 0..w {
+                let i = iy * w + ix;
+                if self.plan_free[i] {
+                    out[i] = Cell::Free;
+                    continue;
+                }
+                let near_free = (-1i64..=1).any(|dy| {
+                    (-1i64..=1).any(|dx| {
+                        self.meta
+                            .checked(ix as i64 + dx, iy as i64 + dy)
+                            .is_some_and(|(x, y)| self.plan_free[y * w + x])
+                    })
+                });
+                if near_free {
+                    out[i] = Cell::Occupied;
+                }
+            }
+        }
+        TrinaryGrid::from_vec(self.meta, out)
+            .unwrap_or_else(|| TrinaryGrid::new(self.meta, Cell::Unknown))
+    }
+
+    /// Does a robot of `radius` centred at `p` touch an obstacle or leave the world?
+    pub fn collides(&self, p: [f64; 2], radius: f64) -> bool {
+        match self.engine {
+            Engine::Exact => {
+                let (ix, iy) = self.meta.world_to_cell_unbounded(p[0], p[1]);
+                if self.is_occupied_cell(ix, iy) {
+                    return true;
+                }
+                self.index.min_distance(p, radius) < radius
+            }
+            Engine::Pseudoslam => {
+                // PseudoSLAM `robotCrashed`: within the grid shrunk by r, then the disc patch
+                // centred on the rounded pixel.
+                let (gx, gy) = self.meta.world_to_grid(p[0], p[1]);
+                let (col, row) = (gx - 0.5, gy - 0.5);
+                let r = self.radius_px as f64;
+                if !(row >= r
+                    && row < self.meta.height as f64 - r
+                    && col >= r
+                    && col < self.meta.width as f64 - r)
+                {
+                    return true;
+                }
+                let (px, py) = (col.round_ties_even() as i64, row.round_ties_even() as i64);
+                self.crash_patch
+                    .iter()
+                    .any(|&(dx, dy)| self.is_occupied_cell(px + dx, py + dy))
+            }
+        }
+    }
+
+    /// Is `p` inside the plan polygon's free space (ignoring furniture)?
+    pub fn in_plan(&self, p: [f64; 2]) -> bool {
+        self.meta
+            .world_to_cell(p[0], p[1])
+            .is_some_and(|(x, y)| self.plan_free[self.meta.index(x, y)])
+    }
+
+    /// A collision-free pose with at least `clearance` to any obstacle, uniformly over free cells.
+    pub fn sample_free_pose(
+        &self,
+        rng: &mut impl Rng,
+        radius: f64,
+        clearance: f64,
+    ) -> Result<Pose2, SimError> {
+        let need = radius.max(clearance);
+        let tries = 100_000;
+        let res = self.meta.resolution;
+        for _ in 0..tries {
+            let i = rng.random_range(0..self.meta.len());
+            if self.occupied[i] {
+                continue;
+            }
+            let (cx, cy) = self
+                .meta
+                .cell_center(i % self.meta.width, i / self.meta.width);
+            let p = match self.engine {
+                Engine::Exact => [
+                    cx + rng.random_range(-0.5..0.5) * res,
+                    cy + rng.random_range(-0.5..0.5) * res,
+                ],
+                Engine::Pseudoslam => [cx, cy],
+            };
+            let yaw = rng.random_range(-std::f64::consts::PI..std::f64::consts::PI);
+            if !self.collides(p, radius)
+                && (need <= radius || self.index.min_distance(p, need) >= need)
+            {
+                return Ok(Pose2::new(p[0], p[1], yaw));
+            }
+        }
+        Err(SimError::NoFreeSpace {
+            plan: self.plan_id.clone(),
+            radius,
+            clearance,
+            tries,
+        })
+    }
+}
+
+fn check_size(plan: &Plan, cfg: &SimConfig, w: f64, h: f64) -> Result<(), SimError> {
+    let cells = w * h;
+    if !cells.is_finite() || cells > cfg.max_cells as f64 {
+        return Err(SimError::TooLarge {
+            plan: plan.id.clone(),
+            width: w as u64,
+            height: h as u64,
+            resolution: cfg.resolution_m,
+            cells: cells as u64,
+            max_cells: cfg.max_cells,
+        });
+    }
+    Ok(())
+}
+
+/// Fill a polygon given in cell-centre coordinates (centre of cell i at i): cells whose centre is
+/// inside get `value`. With `lattice`, vertices are integers and centres on the boundary count
+/// as inside (OpenCV's filled `drawContours`, Pick's "inside or on").
+pub fn fill_polygon(
+    poly: &[[f64; 2]],
+    width: usize,
+    height: usize,
+    lattice: bool,
+    out: &mut [bool],
+    value: bool,
+) {
+    let n = poly.len();
+    if n < 3 {
+        return;
+    }
+    let (ymin, ymax) = poly
+        .iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), p| {
+            (a.min(p[1]), b.max(p[1]))
+        });
+    let row0 = ymin.ceil().max(0.0) as usize;
+    let row1 = (ymax.floor()).min(height as f64 - 1.0);
+    if row1 < 0.0 {
+        return;
+    }
+    let mut xs: Vec<f64> = Vec::new();
+    for j in row0..=(row1 as usize) {
+        let y = j as f64;
+        xs.clear();
+        for i in 0..n {
+            let (p, q) = (poly[i], poly[(i + 1) % n]);
+            if (p[1] <= y && y < q[1]) || (q[1] <= y && y < p[1]) {
+                xs.push(p[0] + (y - p[1]) * (q[0] - p[0]) / (q[1] - p[1]));
+            }
+        }
+        xs.sort_by(f64::total_cmp);
+        for pair in xs.chunks_exact(2) {
+            let a = pair[0].ceil().max(0.0);
+            let b = pair[1].floor().min(width as f64 - 1.0);
+            if b < a {
+                continue;
+            }
+            for i in a as usize..=b as usize {
+                out[j * width + i] = value;
+            }
+        }
+    }
+    if lattice {
+        for i in 0..n {
+            let (p, q) = (poly[i], poly[(i + 1) % n]);
+            let (dx, dy) = ((q[0] - p[0]) as i64, (q[1] - p[1]) as i64);
+            let g = gcd(dx.unsigned_abs(), dy.unsigned_abs()).max(1) as i64;
+            for k in 0..=g {
+                let x = p[0] as i64 + dx / g * k;
+                let y = p[1] as i64 + dy / g * k;
+                if x >= 0 && y >= 0 && (x as usize) < width && (y as usize) < height {
+                    out[y as usize * width + x as usize] = value;
+                }
+            }
+        }
+    }
+}
+
+fn gcd(mut a: u64, mut b: u64) -> u64 {
+    while b != 0 {
+        (a, b) = (b, a % b);
+    }
+    a
+}
+
+/// PseudoSLAM `util.make_circle(r)`: cells hit by 361 angles × 30 radii, rounded.
+fn make_circle(r: i64) -> Vec<(i64, i64)> {
+    let mut cells = Vec::new();
+    for a in 0..361 {
+        let ang = a as f64 * std::f64::consts::PI / 180.0;
+        for k in 0..30 {
+            let rho = if r == 0 {
+                0.0
+            } else {
+                r as f64 * k as f64 / 29.0
+            };
+            let y = (r as f64 + ang.sin() * rho).round_ties_even() as i64 - r;
+            let x = (r as f64 + ang.cos() * rho).round_ties_even() as i64 - r;
+            // PseudoSLAM uses (row, col) = (y, x) image offsets; our rows are the same index.
+            cells.push((x, y));
+        }
+    }
+    cells.sort_unstable();
+    cells.dedup();
+    cells
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn lattice_fill_counts_inside_or_on() {
+        // 4×3 rectangle from (1,1): lattice points inside or on = 5×4.
+        let poly = [[1.0, 1.0], [5.0, 1.0], [5.0, 4.0], [1.0, 4.0]];
+        let mut out = vec![false; 8 * 6];
+        fill_polygon(&poly, 8, 6, true, &mut out, true);
+        assert_eq!(out.iter().filter(|&&b| b).count(), 20);
+        let mut out = vec![false; 8 * 6];
+        fill_polygon(&poly, 8, 6, false, &mut out, true);
+        // Half-open in y (top row excluded), closed in x.
+        assert_eq!(out.iter().filter(|&&b| b).count(), 15);
+    }
+
+    #[test]
+    fn make_circle_is_a_symmetric_disc() {
+        let c = make_circle(3);
+        assert!(
+            c.contains(&(3, 0))
+                && c.contains(&(-3, 0))
+                && c.contains(&(0, 3))
+                && c.contains(&(0, -3))
+        );
+        assert!(!c.contains(&(3, 3)));
+        // Rounding grows the disc by at most half a pixel diagonal.
+        assert!(
+            c.iter()
+                .all(|&(x, y)| ((x * x + y * y) as f64).sqrt() <= 3.0 + 0.5f64.sqrt())
+        );
+        assert!(c.contains(&(3, 2)));
+    }
+}
