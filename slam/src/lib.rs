@@ -18,10 +18,12 @@
 //! The odometry guess only needs to be consistent between scans (its increments are used).
 //! Lower level: [`Submap`], [`matcher`], [`bnb`] and [`PoseGraph`] are public.
 
+pub mod bnb;
 pub mod carmen;
 pub mod lidar3d;
 pub mod matcher;
 pub mod metrics;
+pub mod posegraph;
 pub mod submap;
 pub mod trajectory;
 
