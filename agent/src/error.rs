@@ -15,6 +15,8 @@ pub enum AgentError {
     File { path: PathBuf, msg: String },
     #[error("erroneous and clean maps are not in the same frame: {0}")]
     FrameMismatch(String),
+    #[error("plan {plan}: simulator: {msg}")]
+    Sim { plan: String, msg: String },
     #[error("{path}: {source}")]
     Io {
         path: PathBuf,

@@ -22,8 +22,8 @@ pub struct FrontierParams {
     pub size_weight: f64,
     /// Re-plan at least every this many steps (the map grows every step).
     pub replan_every: usize,
-    /// Extra cost factor for cells within the robot radius of an obstacle (they stay usable so a
-    /// robot that starts next to a wall, or a doorway narrower than the inflation, still works).
+    /// Extra cost factor for cells within the robot radius of an obstacle near the robot (the
+    /// only inflated cells that stay usable, so a robot next to a wall can still leave).
     pub inflation_penalty: f64,
     /// Radius around an unreachable goal that is excluded from later goals, metres.
     pub blacklist_radius: f64,
@@ -229,6 +229,14 @@ pub struct Goal {
 }
 
 /// Pick the best reachable frontier cluster and the path to it, or `None` when none is left.
+///
+/// Inflated cells (within the robot radius of an obstacle) are impassable, except close to the
+/// robot (within one radius plus one step), where they cost `1 + inflation_penalty` so a robot
+/// that ended up next to a wall can still leave; a free ray leaked through a wall gap is thus
+/// never taken for a passage. Dijkstra stops as soon as no unseen cluster could beat the best
+/// utility found (cost only grows in pop order), which keeps re-planning cheap on large maps.
+/// When nothing is reachable that way (a noise speck or a drifted wall narrowing a doorway),
+/// it plans again with every inflated cell usable at the penalty.
 pub fn plan(
     map: &TrinaryGrid,
     pose: Pose2,
@@ -237,51 +245,139 @@ pub fn plan(
     extra_blocked: &[usize],
     blacklist: &[(f64, f64)],
 ) -> Option<Goal> {
+    plan_with(map, pose, robot, params, extra_blocked, blacklist, true)
+        .or_else(|| plan_with(map, pose, robot, params, extra_blocked, blacklist, false))
+}
+
+fn plan_with(
+    map: &TrinaryGrid,
+    pose: Pose2,
+    robot: &RobotSpec,
+    params: &FrontierParams,
+    extra_blocked: &[usize],
+    blacklist: &[(f64, f64)],
+    strict: bool,
+) -> Option<Goal> {
     let meta = *map.meta();
+    let (w, h) = (meta.width, meta.height);
     let res = meta.resolution;
     let (sx, sy) = meta.world_to_cell_unbounded(pose.x, pose.y);
-    let (sx, sy) = (
-        sx.clamp(0, meta.width as i64 - 1) as usize,
-        sy.clamp(0, meta.height as i64 - 1) as usize,
-    );
-    let start = meta.index(sx, sy);
-    let radius_cells = (robot.radius / res).round().max(0.0) as usize;
-    let cls = traversal_classes(map, radius_cells, extra_blocked);
-    let (dist, parent) = dijkstra(
-        meta.width,
-        meta.height,
-        &cls,
-        start,
-        params.inflation_penalty,
-    );
+    let (sx, sy) = (sx.clamp(0, w as i64 - 1), sy.clamp(0, h as i64 - 1));
+    let start = meta.index(sx as usize, sy as usize);
+    // One cell of margin: an obstacle cell reaches half a cell beyond its centre.
+    let radius_cells = if robot.radius > 0.0 {
+        (robot.radius / res).ceil() as usize + 1
+    } else {
+        0
+    };
+    let mut cls = traversal_classes(map, radius_cells, extra_blocked);
+    if strict {
+        let escape = ((robot.radius + robot.step_linear) / res).ceil() as i64;
+        for y in 0..h as i64 {
+            for x in 0..w as i64 {
+                let i = (y * w as i64 + x) as usize;
+                if cls[i] == INFLATED && (x - sx).pow(2) + (y - sy).pow(2) > escape * escape {
+                    cls[i] = BLOCKED;
+                }
+            }
+        }
+    }
+    // Clusters first: their sizes bound the utility of clusters not reached yet.
     let bl2 = params.blacklist_radius * params.blacklist_radius;
-    let mut best: Option<(f64, usize, usize, u32)> = None;
+    let mut cluster_of = vec![u32::MAX; w * h];
+    let mut sizes = Vec::new();
     for cluster in frontier_clusters(map) {
         if cluster.len() < params.min_cluster_cells.max(1) {
             continue;
         }
-        let Some(&cell) = cluster
-            .iter()
-            .filter(|&&i| dist[i] != u32::MAX)
-            .min_by_key(|&&i| (dist[i], i))
-        else {
-            continue;
-        };
-        let (gx, gy) = meta.cell_center(cell % meta.width, cell / meta.width);
-        if blacklist
-            .iter()
-            .any(|(bx, by)| (bx - gx).powi(2) + (by - gy).powi(2) <= bl2)
-        {
+        let k = sizes.len() as u32;
+        for &i in &cluster {
+            let (gx, gy) = meta.cell_center(i % w, i / w);
+            if !blacklist
+                .iter()
+                .any(|(bx, by)| (bx - gx).powi(2) + (by - gy).powi(2) <= bl2)
+            {
+                cluster_of[i] = k;
+            }
+        }
+        sizes.push(cluster.len());
+    }
+    if sizes.is_empty() {
+        return None;
+    }
+    let mut seen = vec![false; sizes.len()];
+    // Largest size among clusters not reached yet (sizes sorted descending, lazily advanced).
+    let mut order: Vec<usize> = (0..sizes.len()).collect();
+    order.sort_by_key(|&k| (std::cmp::Reverse(sizes[k]), k));
+    let mut next_unseen = 0usize;
+    let gain = |size: usize| params.size_weight * size as f64 * res;
+    let mut best: Option<(f64, usize, usize, u32)> = None;
+
+    let pen = (1.0 + params.inflation_penalty.max(0.0)).round() as u32;
+    let mut dist = vec![u32::MAX; w * h];
+    let mut parent = vec![u32::MAX; w * h];
+    let mut heap = BinaryHeap::new();
+    dist[start] = 0;
+    heap.push(Reverse((0u32, start as u32)));
+    let (wi, hi) = (w as i64, h as i64);
+    while let Some(Reverse((d, i))) = heap.pop() {
+        let i = i as usize;
+        if d > dist[i] {
             continue;
         }
-        let cost_m = dist[cell] as f64 / 10.0 * res;
-        let utility = params.size_weight * cluster.len() as f64 * res - cost_m;
-        let better = match best {
-            None => true,
-            Some((u, c, _, _)) => utility > u || (utility == u && cell < c),
-        };
-        if better {
-            best = Some((utility, cell, cluster.len(), dist[cell]));
+        let cost_m = d as f64 / 10.0 * res;
+        let k = cluster_of[i];
+        if k != u32::MAX && !seen[k as usize] {
+            seen[k as usize] = true;
+            let u = gain(sizes[k as usize]) - cost_m;
+            if best.is_none_or(|(bu, ..)| u > bu) {
+                best = Some((u, i, sizes[k as usize], d));
+            }
+        }
+        while next_unseen < order.len() && seen[order[next_unseen]] {
+            next_unseen += 1;
+        }
+        match (best, order.get(next_unseen)) {
+            (Some(_), None) => break,
+            (Some((bu, ..)), Some(&k)) if gain(sizes[k]) - cost_m <= bu => break,
+            _ => {}
+        }
+        let (x, y) = ((i as i64) % wi, (i as i64) / wi);
+        for (dx, dy) in [
+            (1, 0),
+            (-1, 0),
+            (0, 1),
+            (0, -1),
+            (1, 1),
+            (1, -1),
+            (-1, 1),
+            (-1, -1),
+        ] {
+            let (nx, ny) = (x + dx, y + dy);
+            if nx < 0 || ny < 0 || nx >= wi || ny >= hi {
+                continue;
+            }
+            let j = (ny * wi + nx) as usize;
+            if cls[j] == BLOCKED {
+                continue;
+            }
+            let diagonal = dx != 0 && dy != 0;
+            if diagonal
+                && (cls[(y * wi + nx) as usize] == BLOCKED
+                    || cls[(ny * wi + x) as usize] == BLOCKED)
+            {
+                continue;
+            }
+            let mut step = if diagonal { 14 } else { 10 };
+            if cls[j] == INFLATED {
+                step *= pen;
+            }
+            let nd = d.saturating_add(step);
+            if nd < dist[j] {
+                dist[j] = nd;
+                parent[j] = i as u32;
+                heap.push(Reverse((nd, j as u32)));
+            }
         }
     }
     let (_, cell, size, d) = best?;
@@ -294,7 +390,7 @@ pub fn plan(
     cells.reverse();
     let path = cells
         .iter()
-        .map(|&i| meta.cell_center(i % meta.width, i / meta.width))
+        .map(|&i| meta.cell_center(i % w, i / w))
         .collect();
     Some(Goal {
         cell,

@@ -3,26 +3,25 @@
 //! * [`Policy`]: one discrete action per [`Observation`] (the robot's observed map and its
 //!   estimated pose); [`PolicyKind::parse`] picks `random`, `frontier` or `learned:PATH`.
 //! * [`augment`]: rotations, crops and resizing applied identically to an erroneous/clean pair.
+//! * [`episode`]: a policy driving the simulator for a step budget.
+//! * [`generate`]: the paired-dataset generator (`ganslam generate`).
 //! * [`seed`]: stable per-sample seeds.
 
 pub mod augment;
+pub mod episode;
 mod error;
 pub mod frontier;
+pub mod generate;
 mod policy;
 pub mod random;
 pub mod seed;
 
+pub use episode::{AgentSpec, Episode, run_episode};
 pub use error::AgentError;
 pub use frontier::{FrontierParams, FrontierPolicy};
+pub use generate::{GenerateConfig, Resolved, RunOptions, Summary, generate, select_plans};
 pub use policy::{Observation, Policy, PolicyKind, RobotSpec};
 pub use random::RandomPolicy;
 
-/// The simulator's discrete actions.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
-pub enum Action {
-    Forward,
-    /// Turn counter-clockwise.
-    Left,
-    /// Turn clockwise.
-    Right,
-}
+/// The simulator's discrete actions (`Left` turns counter-clockwise).
+pub use sim::Action;
