@@ -115,14 +115,38 @@ impl World {
             }
         };
         let mut plan_free = vec![false; meta.len()];
-        fill_polygon(
-            &poly_cells,
-            meta.width,
-            meta.height,
-            lattice,
-            &mut plan_free,
-            true,
-        );
+        if lattice {
+            // The original's OpenCV fill (Bresenham edge pixels included), from the houseexpo
+            // rasterizer; its 11-cell border gives exactly PseudoSLAM's padded world.
+            let opts = houseexpo::RasterOptions {
+                resolution: res,
+                border_cells: PSEUDO_PAD_LOW as usize,
+                max_cells: cfg.max_cells as usize,
+                fill: houseexpo::FillRule::OpenCv,
+            };
+            let g = houseexpo::rasterize(plan, &opts).map_err(|e| plan_err(e.to_string()))?;
+            if g.width() != meta.width || g.height() != meta.height {
+                return Err(plan_err(format!(
+                    "rasterizer returned {}×{} cells, expected {}×{}",
+                    g.width(),
+                    g.height(),
+                    meta.width,
+                    meta.height
+                )));
+            }
+            for (f, c) in plan_free.iter_mut().zip(g.data()) {
+                *f = *c == Cell::Free;
+            }
+        } else {
+            fill_polygon(
+                &poly_cells,
+                meta.width,
+                meta.height,
+                false,
+                &mut plan_free,
+                true,
+            );
+        }
         let n_plan_free = plan_free.iter().filter(|&&f| f).count();
         if n_plan_free == 0 {
             return Err(plan_err(format!("has no free cell at resolution {res} m")));
