@@ -93,9 +93,13 @@ pub struct MapFile {
 }
 
 impl MapFile {
-    /// −1 → Unknown, 0 → Free, 100 → Occupied; values in between (scale/raw modes, i.e. not
-    /// confidently either) → Unknown. Threshold them yourself with `to_prob().to_trinary(..)`.
+    /// Trinary classes. Trinary and raw modes: −1 → Unknown, 0 → Free, 100 → Occupied, values in
+    /// between (raw) → Unknown. Scale mode: the image's `occ` against the thresholds (as Nav2's
+    /// end classes; a value that merely rounds to 0 or 100 stays Unknown), transparent → Unknown.
     pub fn to_trinary(&self) -> TrinaryGrid {
+        if self.mode == MapMode::Scale {
+            return self.image_occ.to_trinary(&self.thresholds);
+        }
         self.occupancy.map(|&v| match v {
             0 => Cell::Free,
             100 => Cell::Occupied,
@@ -139,7 +143,13 @@ pub fn load_map(yaml_path: impl AsRef<Path>) -> Result<MapFile, MapIoError> {
             image: y.image,
         });
     }
-    let mut map = load_image_as_map(&y.image, &y.params)?;
+    let mut map = load_image_as_map(&y.image, &y.params).map_err(|e| match e {
+        MapIoError::Image { path, problem } => MapIoError::Image {
+            problem: format!("{problem} (the image of {})", yaml_path.display()),
+            path,
+        },
+        other => other,
+    })?;
     map.yaml_path = Some(yaml_path.to_path_buf());
     Ok(map)
 }
@@ -266,7 +276,7 @@ fn classify(occ: f64, occ_t: f64, free_t: f64) -> Option<i8> {
 }
 
 /// How [`save_map`] and [`save_prob_map`] name and threshold their files.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, Default, PartialEq)]
 pub struct SaveOptions {
     /// The image file, relative to the YAML's folder (or absolute); its extension picks the
     /// format (`.pgm` or `.png`). Default: the YAML's stem + `.pgm` (trinary) / `.png` (scale).
@@ -274,15 +284,6 @@ pub struct SaveOptions {
     /// Thresholds written by [`save_prob_map`]. Trinary maps always write map_saver's
     /// 0.65 / 0.196, the only pair the 254/0/205 palette loads back from unchanged.
     pub prob_thresholds: Thresholds,
-}
-
-impl Default for SaveOptions {
-    fn default() -> Self {
-        SaveOptions {
-            image: None,
-            prob_thresholds: Thresholds::default(),
-        }
-    }
 }
 
 impl SaveOptions {
