@@ -19,11 +19,17 @@ struct Cli {
 #[derive(Subcommand)]
 enum Command {
     // Subcommands are registered here, one line each.
+    #[command(about = "Rasterize HouseExpo plans (file, folder or json.tar.gz) into map_server maps")]
+    Render(cmd::render::Args),
+    #[command(about = "Speed benchmarks: --what houseexpo")]
+    Bench(cmd::bench::Args),
 }
 
 fn main() -> anyhow::Result<()> {
     let cli = Cli::parse();
     match cli.command {
         // One arm per subcommand: `Command::X(a) => cmd::x::run(a),`
+        Command::Render(a) => cmd::render::run(a),
+        Command::Bench(a) => cmd::bench::run(a),
     }
 }

@@ -1,6 +1,13 @@
 //! Plan validation: finite numbers, a safe id, ≥ 3 vertices, a bbox that matches the vertices,
-//! and a simple polygon (no two edges touch except neighbours at their shared vertex) with
-//! non-zero area.
+//! non-zero area, and no two edges crossing.
+//!
+//! Two levels of simplicity: [`Plan::validate`] requires a *weakly simple* polygon — edges may
+//! touch (a vertex resting on another edge) or fold back along themselves (zero-width wall
+//! ends), but no two edges may properly cross. 1,287 of the 33,697 real plans (3.8 %) touch or
+//! fold back like this and render fine with the original code, so rejecting them would throw
+//! away real data. [`Plan::validate_strict`] additionally demands a strictly simple polygon (no
+//! repeated vertex, no fold-back, no touching edges). A crossing that passes exactly through a
+//! vertex is reported only by the strict check.
 //!
 //! Geometry is checked exactly on integer micrometres: every coordinate is snapped to 1 µm
 //! (HouseExpo uses a 1 cm grid, so nothing moves), which makes the orientation tests exact in
@@ -15,8 +22,18 @@ pub const BBOX_TOL_M: f64 = 1.0e-6;
 const MICROS_PER_M: f64 = 1.0e6;
 
 impl Plan {
-    /// Check every rule of the format; `file` is used only in the error message.
+    /// Check every rule of the format (weakly simple polygon); `file` names the plan in errors.
     pub fn validate(&self, file: &str) -> Result<(), PlanError> {
+        self.validate_level(file, false)
+    }
+
+    /// [`Plan::validate`] plus a strictly simple polygon: no repeated vertices, no edge
+    /// folding back onto its neighbour, no edges touching.
+    pub fn validate_strict(&self, file: &str) -> Result<(), PlanError> {
+        self.validate_level(file, true)
+    }
+
+    fn validate_level(&self, file: &str, strict: bool) -> Result<(), PlanError> {
         check_id(&self.id, file)?;
         if self.verts.len() < 3 {
             return Err(PlanError::invalid(
@@ -62,7 +79,7 @@ impl Plan {
                 ]
             })
             .collect();
-        check_polygon(&pts).map_err(|e| PlanError::invalid(file, "verts", e.describe(&self.verts)))
+        check_polygon(&pts, strict).map_err(|e| PlanError::invalid(file, "verts", e.describe(&self.verts)))
     }
 
     fn check_bbox(&self, file: &str) -> Result<(), PlanError> {
@@ -141,6 +158,7 @@ fn check_id(id: &str, file: &str) -> Result<(), PlanError> {
 pub(crate) enum PolygonFault {
     RepeatedVertex(usize),
     Spike(usize),
+    Touch(usize, usize),
     Crossing(usize, usize),
     ZeroArea,
 }
@@ -161,8 +179,15 @@ impl PolygonFault {
                 (i + 1) % n,
                 v(i + 1)
             ),
+            PolygonFault::Touch(a, b) => format!(
+                "edge {a} ({:?}→{:?}) touches edge {b} ({:?}→{:?}); expected a strictly simple polygon",
+                v(a),
+                v(a + 1),
+                v(b),
+                v(b + 1)
+            ),
             PolygonFault::Crossing(a, b) => format!(
-                "edge {a} ({:?}→{:?}) touches or crosses edge {b} ({:?}→{:?}); expected a simple polygon",
+                "edge {a} ({:?}→{:?}) crosses edge {b} ({:?}→{:?}); expected a simple polygon",
                 v(a),
                 v(a + 1),
                 v(b),
@@ -184,33 +209,49 @@ fn within(a: [i64; 2], b: [i64; 2], c: [i64; 2]) -> bool {
     c[0] >= a[0].min(b[0]) && c[0] <= a[0].max(b[0]) && c[1] >= a[1].min(b[1]) && c[1] <= a[1].max(b[1])
 }
 
-/// Closed segments `p1p2` and `q1q2` share at least one point (exact).
-pub(crate) fn segments_touch(p1: [i64; 2], p2: [i64; 2], q1: [i64; 2], q2: [i64; 2]) -> bool {
+#[derive(Debug, PartialEq, Eq)]
+pub(crate) enum Meet {
+    Apart,
+    /// They share a point that is an endpoint of one of them, or overlap collinearly.
+    Touch,
+    /// Their interiors cross at a single point.
+    Cross,
+}
+
+/// How closed segments `p1p2` and `q1q2` meet (exact).
+pub(crate) fn segments_meet(p1: [i64; 2], p2: [i64; 2], q1: [i64; 2], q2: [i64; 2]) -> Meet {
     let d1 = orient(q1, q2, p1).signum();
     let d2 = orient(q1, q2, p2).signum();
     let d3 = orient(p1, p2, q1).signum();
     let d4 = orient(p1, p2, q2).signum();
     if d1 * d2 < 0 && d3 * d4 < 0 {
-        return true;
+        return Meet::Cross;
     }
-    (d1 == 0 && within(q1, q2, p1))
+    let touch = (d1 == 0 && within(q1, q2, p1))
         || (d2 == 0 && within(q1, q2, p2))
         || (d3 == 0 && within(p1, p2, q1))
-        || (d4 == 0 && within(p1, p2, q2))
+        || (d4 == 0 && within(p1, p2, q2));
+    if touch { Meet::Touch } else { Meet::Apart }
+}
+
+#[cfg(test)]
+fn segments_touch(p1: [i64; 2], p2: [i64; 2], q1: [i64; 2], q2: [i64; 2]) -> bool {
+    segments_meet(p1, p2, q1, q2) != Meet::Apart
 }
 
 /// Simple-polygon test in O(n + pairs sharing a bucket): edges go into a uniform grid of
-/// about n buckets and only edges sharing a bucket are compared, each pair once.
-pub(crate) fn check_polygon(p: &[[i64; 2]]) -> Result<(), PolygonFault> {
+/// about n buckets and only edges sharing a bucket are compared, each pair once. `strict`:
+/// also reject repeated vertices, fold-backs and touching edges (else only crossings).
+pub(crate) fn check_polygon(p: &[[i64; 2]], strict: bool) -> Result<(), PolygonFault> {
     let n = p.len();
     let e = |i: usize| (p[i], p[(i + 1) % n]);
-    for i in 0..n {
+    for i in (0..n).filter(|_| strict) {
         let (a, b) = e(i);
         if a == b {
             return Err(PolygonFault::RepeatedVertex(i));
         }
     }
-    for i in 0..n {
+    for i in (0..n).filter(|_| strict) {
         let (a, b) = e(i);
         let c = p[(i + 2) % n];
         let dot = (b[0] - a[0]) as i128 * (c[0] - b[0]) as i128
@@ -229,7 +270,7 @@ pub(crate) fn check_polygon(p: &[[i64; 2]]) -> Result<(), PolygonFault> {
         return Err(PolygonFault::ZeroArea);
     }
     if n <= 3 {
-        // Every pair of edges is adjacent; the spike test covered the only way they overlap.
+        // Every pair of edges is adjacent: they can only overlap (spike), never cross.
         return Ok(());
     }
 
@@ -305,8 +346,10 @@ pub(crate) fn check_polygon(p: &[[i64; 2]]) -> Result<(), PolygonFault> {
                     }
                     let (p1, p2) = e(a);
                     let (q1, q2) = e(b);
-                    if segments_touch(p1, p2, q1, q2) {
-                        return Err(PolygonFault::Crossing(a, b));
+                    match segments_meet(p1, p2, q1, q2) {
+                        Meet::Cross => return Err(PolygonFault::Crossing(a, b)),
+                        Meet::Touch if strict => return Err(PolygonFault::Touch(a, b)),
+                        _ => {}
                     }
                 }
             }
@@ -337,28 +380,35 @@ mod tests {
     #[test]
     fn square_is_simple_and_bowtie_is_not() {
         let sq = [[0, 0], [0, 10], [10, 10], [10, 0]];
-        assert_eq!(check_polygon(&sq), Ok(()));
+        assert_eq!(check_polygon(&sq, true), Ok(()));
         let bowtie = [[0, 0], [10, 10], [10, 0], [0, 6]];
-        assert_eq!(check_polygon(&bowtie), Err(PolygonFault::Crossing(0, 2)));
+        assert_eq!(check_polygon(&bowtie, true), Err(PolygonFault::Crossing(0, 2)));
+        assert_eq!(check_polygon(&bowtie, false), Err(PolygonFault::Crossing(0, 2)));
     }
 
     #[test]
     fn touching_vertex_and_spike_and_repeat_are_faults() {
         // A collinear extra vertex is fine; vertex 5 resting on edge 1 (the top) is not.
         let collinear = [[0, 0], [0, 10], [10, 10], [10, 0], [5, 0]];
-        assert_eq!(check_polygon(&collinear), Ok(()));
+        assert_eq!(check_polygon(&collinear, true), Ok(()));
         let touch = [[0, 0], [0, 10], [10, 10], [10, 0], [6, 0], [5, 10], [4, 0]];
-        assert_eq!(check_polygon(&touch), Err(PolygonFault::Crossing(1, 4)));
+        assert_eq!(check_polygon(&touch, true), Err(PolygonFault::Touch(1, 4)));
         let pinch = [[0, 0], [0, 10], [5, 5], [10, 10], [10, 0], [5, 5]];
-        assert!(matches!(check_polygon(&pinch), Err(PolygonFault::Crossing(_, _))));
-        let spike = [[0, 0], [0, 10], [0, 5], [10, 0]];
-        assert_eq!(check_polygon(&spike), Err(PolygonFault::Spike(0)));
+        assert!(matches!(check_polygon(&pinch, true), Err(PolygonFault::Touch(_, _))));
+        // A zero-width wall end: up to (5, 8) and back down the same line.
+        let spike = [[0, 0], [0, 10], [10, 10], [10, 0], [5, 0], [5, 8], [5, 3], [4, 0]];
+        assert_eq!(check_polygon(&spike, true), Err(PolygonFault::Spike(4)));
         let rep = [[0, 0], [0, 10], [0, 10], [10, 0]];
-        assert_eq!(check_polygon(&rep), Err(PolygonFault::RepeatedVertex(1)));
+        assert_eq!(check_polygon(&rep, true), Err(PolygonFault::RepeatedVertex(1)));
+        // The weak level (what HouseExpo needs) accepts touching, fold-backs and repeats.
+        for p in [&touch[..], &pinch, &spike, &rep] {
+            assert_eq!(check_polygon(p, false), Ok(()), "{p:?}");
+        }
         let flat = [[0, 0], [5, 0], [10, 0]];
-        assert_eq!(check_polygon(&flat), Err(PolygonFault::Spike(1)));
+        assert_eq!(check_polygon(&flat, true), Err(PolygonFault::Spike(1)));
+        assert_eq!(check_polygon(&flat, false), Err(PolygonFault::ZeroArea));
         let symmetric_bowtie = [[0, 0], [10, 10], [10, 0], [0, 10]];
-        assert_eq!(check_polygon(&symmetric_bowtie), Err(PolygonFault::ZeroArea));
+        assert_eq!(check_polygon(&symmetric_bowtie, false), Err(PolygonFault::ZeroArea));
     }
 
     #[test]
@@ -383,7 +433,7 @@ mod tests {
             if p.len() < 4 || p.first() == p.last() {
                 continue;
             }
-            let fast = check_polygon(&p);
+            let fast = check_polygon(&p, true);
             if matches!(fast, Err(PolygonFault::Spike(_)) | Err(PolygonFault::ZeroArea)) {
                 continue;
             }
