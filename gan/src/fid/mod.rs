@@ -5,12 +5,17 @@
 //! * [`inception`]: pytorch-fid's FID Inception-v3 (2048-d pool3 features) in Burn.
 //! * [`weights`]: its parameters from pytorch-fid's `.pth` checkpoint, or from a seeded hash
 //!   (`fd_random_inception` when no checkpoint is given; never called FID).
+//! * [`dataset`], [`eval`]: the paired test set and `ganslam eval` (pixel metrics against
+//!   `pairedB/` with `ogm::metrics`, report and PNG grids).
+pub mod dataset;
+pub mod eval;
 pub mod frechet;
 pub mod inception;
 pub mod weights;
 
 use std::path::Path;
 
+pub use eval::{EvalOptions, EvalReport, Subject, run_eval};
 pub use frechet::{FeatureStats, frechet_distance};
 pub use inception::{FEATURE_DIM, FidInception, GrayImage, INPUT_SIZE};
 pub use weights::{HashWeights, PthWeights, WeightSource};
@@ -21,6 +26,8 @@ pub enum FidError {
     Features(String),
     #[error("Inception weights: {0}")]
     Weights(String),
+    #[error("dataset: {0}")]
+    Dataset(String),
     #[error("{path}: {msg}")]
     File { path: String, msg: String },
 }
