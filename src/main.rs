@@ -21,6 +21,8 @@ enum Command {
     // Subcommands are registered here, one line each.
     #[command(about = "Rasterize HouseExpo plans (file, folder or json.tar.gz) into map_server maps")]
     Render(cmd::render::Args),
+    #[command(about = "Describe a map_server map (YAML, or a bare image with --resolution): size, geometry, cell counts")]
+    Info(cmd::info::Args),
     #[command(about = "Speed benchmarks: --what houseexpo")]
     Bench(cmd::bench::Args),
 }
@@ -30,6 +32,7 @@ fn main() -> anyhow::Result<()> {
     match cli.command {
         // One arm per subcommand: `Command::X(a) => cmd::x::run(a),`
         Command::Render(a) => cmd::render::run(a),
+        Command::Info(a) => cmd::info::run(a),
         Command::Bench(a) => cmd::bench::run(a),
     }
 }
