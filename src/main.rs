@@ -19,20 +19,41 @@ struct Cli {
 #[derive(Subcommand)]
 enum Command {
     // Subcommands are registered here, one line each.
+    #[command(about = "Generate the paired erroneous/clean map dataset (trainA/trainB/testA/testB/pairedB)")]
+    Generate(cmd::generate::Args),
     #[command(about = "Rasterize HouseExpo plans (file, folder or json.tar.gz) into map_server maps")]
     Render(cmd::render::Args),
     #[command(about = "Describe a map_server map (YAML, or a bare image with --resolution): size, geometry, cell counts")]
     Info(cmd::info::Args),
+    /// Map a 2-D laser log (CARMEN): raw and cleaned map, trajectory.
+    Map(cmd::map::Args),
+    /// SLAM accuracy: Kümmerle relations error and ATE.
+    EvalSlam(cmd::eval_slam::Args),
+    #[command(about = "Simulate one exploration episode on a plan: erroneous, error-free and clean maps, trajectories, preview")]
+    Simulate(cmd::simulate::Args),
     #[command(about = "Speed benchmarks: --what houseexpo")]
     Bench(cmd::bench::Args),
+    #[command(about = "Train the CUT/QS-Attn GAN on a dataset folder (trainA/, trainB/)")]
+    Train(cmd::train::Args),
+    #[command(about = "Clean a map with a trained generator (the paper's pipeline, or --tiled)")]
+    Clean(cmd::clean::Args),
+    #[command(about = "Score a generator (or --baseline inputs): FID/fd_random_inception and IoUs vs pairedB")]
+    Eval(cmd::eval::Args),
 }
 
 fn main() -> anyhow::Result<()> {
     let cli = Cli::parse();
     match cli.command {
         // One arm per subcommand: `Command::X(a) => cmd::x::run(a),`
+        Command::Generate(a) => cmd::generate::run(a),
         Command::Render(a) => cmd::render::run(a),
         Command::Info(a) => cmd::info::run(a),
+        Command::Map(a) => cmd::map::run(a),
+        Command::EvalSlam(a) => cmd::eval_slam::run(a),
+        Command::Simulate(a) => cmd::simulate::run(a),
         Command::Bench(a) => cmd::bench::run(a),
+        Command::Train(a) => cmd::train::run(a),
+        Command::Clean(a) => cmd::clean::run(a),
+        Command::Eval(a) => cmd::eval::run(a),
     }
 }

@@ -4,8 +4,8 @@
 //! offset/rotated duplicate walls, leaks through walls).
 use std::path::Path;
 
-use rand::{Rng, SeedableRng};
 use rand::seq::{IndexedRandom, SliceRandom};
+use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
 use crate::data::encode_png;
@@ -102,7 +102,10 @@ pub fn damage(clean: &[f32], size: usize, rng: &mut impl Rng) -> Vec<f32> {
     for _ in 0..rng.random_range(1..=3) {
         let (cx, cy) = (rng.random_range(0..s), rng.random_range(0..s));
         let half = rng.random_range(s / 8..=s / 4);
-        let (dx, dy) = (rng.random_range(-4..=4) as f64, rng.random_range(-4..=4) as f64);
+        let (dx, dy) = (
+            rng.random_range(-4..=4) as f64,
+            rng.random_range(-4..=4) as f64,
+        );
         let th: f64 = rng.random_range(-0.08..0.08);
         let (c, sn) = (th.cos(), th.sin());
         for &(x, y) in &walls {
@@ -150,7 +153,10 @@ pub fn damage(clean: &[f32], size: usize, rng: &mut impl Rng) -> Vec<f32> {
     }
     // Incomplete observations: unknown rectangles.
     for _ in 0..rng.random_range(1..=4) {
-        let (w, h) = (rng.random_range(s / 10..=s / 4), rng.random_range(s / 10..=s / 4));
+        let (w, h) = (
+            rng.random_range(s / 10..=s / 4),
+            rng.random_range(s / 10..=s / 4),
+        );
         let (x0, y0) = (rng.random_range(0..s - w), rng.random_range(0..s - h));
         for y in y0..y0 + h {
             for x in x0..x0 + w {
@@ -200,7 +206,11 @@ pub struct BootstrapOptions {
 
 /// Build `out/{trainA,trainB,pairedB,testA,testB}` from the renders in `png_dir`. Returns
 /// (train pairs, test pairs).
-pub fn build_dataset(png_dir: &Path, out: &Path, o: &BootstrapOptions) -> Result<(usize, usize), GanError> {
+pub fn build_dataset(
+    png_dir: &Path,
+    out: &Path,
+    o: &BootstrapOptions,
+) -> Result<(usize, usize), GanError> {
     let mut files: Vec<_> = std::fs::read_dir(png_dir)
         .map_err(|e| GanError::io(png_dir, e))?
         .filter_map(|e| e.ok().map(|e| e.path()))
@@ -208,7 +218,10 @@ pub fn build_dataset(png_dir: &Path, out: &Path, o: &BootstrapOptions) -> Result
         .collect();
     files.sort();
     if files.is_empty() {
-        return Err(GanError::Dataset(format!("{}: no .png renders", png_dir.display())));
+        return Err(GanError::Dataset(format!(
+            "{}: no .png renders",
+            png_dir.display()
+        )));
     }
     let mut rng = ChaCha8Rng::seed_from_u64(o.seed);
     let mut order = files.clone();
@@ -227,7 +240,10 @@ pub fn build_dataset(png_dir: &Path, out: &Path, o: &BootstrapOptions) -> Result
             let (w, h) = (img.width() as usize, img.height() as usize);
             let free: Vec<bool> = img.into_raw().into_iter().map(|v| v > 127).collect();
             let clean = clean_from_render(&free, w, h, o.size);
-            let stem = p.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
+            let stem = p
+                .file_stem()
+                .map(|s| s.to_string_lossy().into_owned())
+                .unwrap_or_default();
             let n = if split == "train" { o.variants } else { 1 };
             for k in 0..n {
                 let b = orient(&clean, o.size, rng.random_range(0..4), rng.random_bool(0.5));

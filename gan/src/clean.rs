@@ -31,7 +31,9 @@ pub struct CleanOptions {
     /// anything between → unknown.
     pub thresholds: Thresholds,
     /// Floating-cell removal: a known cell with at most this many equal 4-neighbours becomes
-    /// unknown (the paper: 2). `None` disables the step.
+    /// unknown. The paper uses 2, which also erases every 1-cell-thick wall (each wall cell has
+    /// exactly 2 equal neighbours) — and raycast maps at 5 cm have 1-cell walls — so the default
+    /// is 1 (isolated specks and stubs only); pass 2 for the paper's rule. `None` disables it.
     pub floating_max_equal: Option<usize>,
     /// Tile overlap as a fraction of the tile side (tiled mode).
     pub overlap: f64,
@@ -42,7 +44,7 @@ impl Default for CleanOptions {
         CleanOptions {
             mode: Mode::Resize,
             thresholds: Thresholds::default(),
-            floating_max_equal: Some(2),
+            floating_max_equal: Some(1),
             overlap: 0.5,
         }
     }
@@ -180,7 +182,10 @@ impl Cleaner {
             if n <= s {
                 return vec![0];
             }
-            let mut v: Vec<usize> = (0..).map(|i| i * stride).take_while(|&x| x + s < n).collect();
+            let mut v: Vec<usize> = (0..)
+                .map(|i| i * stride)
+                .take_while(|&x| x + s < n)
+                .collect();
             v.push(n - s);
             v
         };

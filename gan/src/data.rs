@@ -45,7 +45,11 @@ pub fn read_map_png(path: &Path) -> Result<(usize, usize, Vec<f32>), GanError> {
         })?
         .to_luma8();
     let (w, h) = (img.width() as usize, img.height() as usize);
-    Ok((w, h, img.into_raw().into_iter().map(grey_to_tensor).collect()))
+    Ok((
+        w,
+        h,
+        img.into_raw().into_iter().map(grey_to_tensor).collect(),
+    ))
 }
 
 /// Encode tensor values (top row first) as a grey PNG.

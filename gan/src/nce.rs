@@ -75,7 +75,12 @@ impl PatchSampleF {
 
 /// `x / (‖x‖₂ + 1e-7)` per row, as CUT's `Normalize`.
 pub fn l2_normalize(x: Tensor<2>) -> Tensor<2> {
-    let n = x.clone().powf_scalar(2.0).sum_dim(1).sqrt().add_scalar(1e-7);
+    let n = x
+        .clone()
+        .powf_scalar(2.0)
+        .sum_dim(1)
+        .sqrt()
+        .add_scalar(1e-7);
     x / n
 }
 

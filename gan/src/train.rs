@@ -17,9 +17,9 @@ use burn::module::Module;
 use burn::optim::{AdamConfig, GradientsParams, ModuleOptimizer};
 use burn::store::ModuleRecord;
 use burn::tensor::{Bytes, Device, Int, Tensor, TensorData};
+use rand::seq::SliceRandom;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
-use rand::seq::SliceRandom;
 use serde::{Deserialize, Serialize};
 
 use crate::config::{GanConfig, ModelConfig, QsMode};
@@ -390,12 +390,16 @@ impl Trainer {
             ("optim_f.bpk", &self.opt_f),
         ] {
             let p = tmp.join(name);
-            let bytes = o.into_bytes().map_err(|e| GanError::weights(&p, format!("{e:?}")))?;
+            let bytes = o
+                .into_bytes()
+                .map_err(|e| GanError::weights(&p, format!("{e:?}")))?;
             write_atomic(&p, &bytes)?;
         }
-        let cfg = serde_json::to_vec_pretty(&self.cfg).map_err(|e| GanError::Shape(e.to_string()))?;
+        let cfg =
+            serde_json::to_vec_pretty(&self.cfg).map_err(|e| GanError::Shape(e.to_string()))?;
         write_atomic(&tmp.join("config.json"), &cfg)?;
-        let st = serde_json::to_vec(&State { iter: self.iter }).map_err(|e| GanError::Shape(e.to_string()))?;
+        let st = serde_json::to_vec(&State { iter: self.iter })
+            .map_err(|e| GanError::Shape(e.to_string()))?;
         write_atomic(&tmp.join("state.json"), &st)?;
         if old.exists() {
             std::fs::remove_dir_all(&old).map_err(|e| GanError::io(&old, e))?;
@@ -412,7 +416,12 @@ impl Trainer {
 
     /// Continue from `run/checkpoint/` (or `checkpoint.old/` if a swap was interrupted). The
     /// config stored in the checkpoint is used, except `max_iters` etc. from `cfg` when given.
-    pub fn resume(run: &Path, cfg: Option<GanConfig>, data: Dataset, dev: Device) -> Result<Self, GanError> {
+    pub fn resume(
+        run: &Path,
+        cfg: Option<GanConfig>,
+        data: Dataset,
+        dev: Device,
+    ) -> Result<Self, GanError> {
         let dir = [run.join("checkpoint"), run.join("checkpoint.old")]
             .into_iter()
             .find(|d| d.join("state.json").is_file())
@@ -498,5 +507,9 @@ pub fn append_jsonl(path: &Path, v: &impl Serialize) -> Result<(), GanError> {
 
 /// Files a run folder holds.
 pub fn run_paths(run: &Path) -> (PathBuf, PathBuf, PathBuf) {
-    (run.join("losses.jsonl"), run.join("eval.jsonl"), run.join("samples"))
+    (
+        run.join("losses.jsonl"),
+        run.join("eval.jsonl"),
+        run.join("samples"),
+    )
 }

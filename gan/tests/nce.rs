@@ -51,7 +51,11 @@ fn qs_picks_lowest_entropy_rows_of_crafted_matrix() {
     ];
     let scores = Tensor::<3>::from_data(TensorData::new(s.to_vec(), [1, 4, 4]), &Device::flex());
     let h = row_entropies(scores.clone());
-    assert!((h[0][0] - (4.0f32).ln()).abs() < 1e-5, "uniform row entropy {}", h[0][0]);
+    assert!(
+        (h[0][0] - (4.0f32).ln()).abs() < 1e-5,
+        "uniform row entropy {}",
+        h[0][0]
+    );
     assert!(h[0][1] < 1e-9_f32.max(1e-6));
     let (a, picks) = qs_select(scores, 2);
     assert_eq!(picks, vec![vec![1, 3]]);
@@ -65,6 +69,9 @@ fn qs_picks_lowest_entropy_rows_of_crafted_matrix() {
 
 #[test]
 fn lowest_entropy_rows_is_stable_on_ties() {
-    assert_eq!(lowest_entropy_rows(&[0.5, 0.1, 0.1, 0.0, 0.1], 3), vec![3, 1, 2]);
+    assert_eq!(
+        lowest_entropy_rows(&[0.5, 0.1, 0.1, 0.0, 0.1], 3),
+        vec![3, 1, 2]
+    );
     assert_eq!(lowest_entropy_rows(&[0.2, 0.1], 5), vec![1, 0]);
 }

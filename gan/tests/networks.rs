@@ -42,22 +42,46 @@ fn single_channel_and_small_presets_match_pytorch_counts() {
     // Counts printed by the PyTorch runs in torch_cpu_bench.md.
     let d = dev();
     let one = ModelConfig::default();
-    assert_eq!(Generator::new(&one, InitType::Xavier, 0.02, &d).num_params(), 11_365_633);
-    assert_eq!(Discriminator::new(&one, InitType::Xavier, 0.02, &d).num_params(), 2_762_689);
+    assert_eq!(
+        Generator::new(&one, InitType::Xavier, 0.02, &d).num_params(),
+        11_365_633
+    );
+    assert_eq!(
+        Discriminator::new(&one, InitType::Xavier, 0.02, &d).num_params(),
+        2_762_689
+    );
     let m = |ngf, nb, ndf| ModelConfig {
         ngf,
         n_blocks: nb,
         ndf,
         ..ModelConfig::default()
     };
-    assert_eq!(Generator::new(&m(32, 6, 64), InitType::Xavier, 0.02, &d).num_params(), 1_958_785);
-    assert_eq!(Generator::new(&m(16, 6, 64), InitType::Xavier, 0.02, &d).num_params(), 490_945);
-    assert_eq!(Discriminator::new(&m(16, 6, 32), InitType::Xavier, 0.02, &d).num_params(), 693_217);
-    assert_eq!(Discriminator::new(&m(16, 6, 16), InitType::Xavier, 0.02, &d).num_params(), 174_577);
+    assert_eq!(
+        Generator::new(&m(32, 6, 64), InitType::Xavier, 0.02, &d).num_params(),
+        1_958_785
+    );
+    assert_eq!(
+        Generator::new(&m(16, 6, 64), InitType::Xavier, 0.02, &d).num_params(),
+        490_945
+    );
+    assert_eq!(
+        Discriminator::new(&m(16, 6, 32), InitType::Xavier, 0.02, &d).num_params(),
+        693_217
+    );
+    assert_eq!(
+        Discriminator::new(&m(16, 6, 16), InitType::Xavier, 0.02, &d).num_params(),
+        174_577
+    );
     let f = |ngf| {
         let c = m(ngf, 9, 64);
-        PatchSampleF::new(&Generator::tap_channels(&c, &[0, 4, 8, 12, 16]), 256, InitType::Xavier, 0.02, &d)
-            .num_params()
+        PatchSampleF::new(
+            &Generator::tap_channels(&c, &[0, 4, 8, 12, 16]),
+            256,
+            InitType::Xavier,
+            0.02,
+            &d,
+        )
+        .num_params()
     };
     assert_eq!(f(64), 559_872);
     assert_eq!(f(32), 445_184);
@@ -82,7 +106,13 @@ fn nce_taps_have_cut_shapes_at_256() {
     let dims: Vec<[usize; 4]> = feats.iter().map(|f| f.dims()).collect();
     assert_eq!(
         dims,
-        vec![[1, 3, 262, 262], [1, 8, 256, 256], [1, 16, 128, 128], [1, 16, 64, 64], [1, 16, 64, 64]]
+        vec![
+            [1, 3, 262, 262],
+            [1, 8, 256, 256],
+            [1, 16, 128, 128],
+            [1, 16, 64, 64],
+            [1, 16, 64, 64]
+        ]
     );
     assert_eq!(g.forward(x.clone()).dims(), [1, 3, 256, 256]);
     let disc = Discriminator::new(&cfg, InitType::Xavier, 0.02, &d);
@@ -104,7 +134,10 @@ fn blur_up_is_cut_upsample() {
     let x = [3.0, -1.0, 4.0, 1.5, -5.0, 9.0, 2.0, 6.0];
     let t = Tensor::<4>::from_data(TensorData::new([x, x].concat(), [1, 1, 2, 8]), &dev());
     let u = vals(blur_up(t));
-    let want = [3.0, 2.0, 0.0, 0.25, 2.75, 3.375, 2.125, -0.125, -3.375, -1.5, 5.5, 7.25, 3.75, 3.0, 5.0, 6.0];
+    let want = [
+        3.0, 2.0, 0.0, 0.25, 2.75, 3.375, 2.125, -0.125, -3.375, -1.5, 5.5, 7.25, 3.75, 3.0, 5.0,
+        6.0,
+    ];
     assert_eq!(u.len(), 4 * 16);
     for (a, b) in u[..16].iter().zip(want) {
         assert!((a - b).abs() < 1e-5, "{a} vs {b}");

@@ -32,11 +32,21 @@ fn room(x0: usize, y0: usize, x1: usize, y1: usize) -> Vec<f32> {
 
 fn write_dataset(root: &Path) {
     let mut rng = ChaCha8Rng::seed_from_u64(3);
-    let rooms = [(3, 3, 20, 28), (5, 8, 29, 22), (2, 2, 30, 30), (10, 4, 24, 27), (4, 12, 28, 19)];
+    let rooms = [
+        (3, 3, 20, 28),
+        (5, 8, 29, 22),
+        (2, 2, 30, 30),
+        (10, 4, 24, 27),
+        (4, 12, 28, 19),
+    ];
     for (i, r) in rooms.iter().enumerate() {
         let b = room(r.0, r.1, r.2, r.3);
         let a = damage(&b, S, &mut rng);
-        let split = if i < 4 { ("trainA", "trainB") } else { ("testA", "testB") };
+        let split = if i < 4 {
+            ("trainA", "trainB")
+        } else {
+            ("testA", "testB")
+        };
         for (dir, img) in [(split.0, &a), (split.1, &b)] {
             let p = root.join(dir);
             std::fs::create_dir_all(&p).unwrap();
@@ -85,7 +95,10 @@ fn short_overfit_run_lowers_the_losses() {
     let mean = |r: std::ops::Range<usize>, f: &dyn Fn(&gan::StepLosses) -> f32| {
         losses[r.clone()].iter().map(f).sum::<f32>() / r.len() as f32
     };
-    let (nce0, nce1) = (mean(0..10, &|l| l.nce_x + l.nce_y), mean(110..120, &|l| l.nce_x + l.nce_y));
+    let (nce0, nce1) = (
+        mean(0..10, &|l| l.nce_x + l.nce_y),
+        mean(110..120, &|l| l.nce_x + l.nce_y),
+    );
     let (d0, d1) = (mean(0..10, &|l| l.d), mean(110..120, &|l| l.d));
     assert!(nce1 < 0.8 * nce0, "NCE {nce0} → {nce1}");
     assert!(d1 < d0, "D {d0} → {d1}");
@@ -112,7 +125,11 @@ fn resume_continues_exactly() {
     let mut resumed = Trainer::resume(&run, None, data, dev()).unwrap();
     assert_eq!(resumed.iter, 3);
     let rest: Vec<_> = (0..3).map(|_| resumed.step()).collect();
-    assert_eq!(&all[3..], &rest[..], "resumed losses differ from the uninterrupted run");
+    assert_eq!(
+        &all[3..],
+        &rest[..],
+        "resumed losses differ from the uninterrupted run"
+    );
     assert!(run.join("generator.bpk").is_file() && run.join("generator.json").is_file());
 }
 
@@ -128,15 +145,33 @@ fn save_then_load_gives_identical_outputs() {
     // A differently initialised net, then loaded: outputs must be identical.
     d.seed(999);
     let other = Generator::new(&cfg.model, InitType::Normal, 0.3, &d);
-    let x = burn::tensor::Tensor::<4>::random([1, 1, S, S], burn::tensor::Distribution::Normal(0.0, 1.0), &d);
-    let before: Vec<f32> = other.forward(x.clone()).into_data().try_into_vec_as::<f32>().unwrap();
+    let x = burn::tensor::Tensor::<4>::random(
+        [1, 1, S, S],
+        burn::tensor::Distribution::Normal(0.0, 1.0),
+        &d,
+    );
+    let before: Vec<f32> = other
+        .forward(x.clone())
+        .into_data()
+        .try_into_vec_as::<f32>()
+        .unwrap();
     let loaded = load_module(other, &p).unwrap();
-    let want: Vec<f32> = g.forward(x.clone()).into_data().try_into_vec_as::<f32>().unwrap();
-    let got: Vec<f32> = loaded.forward(x).into_data().try_into_vec_as::<f32>().unwrap();
+    let want: Vec<f32> = g
+        .forward(x.clone())
+        .into_data()
+        .try_into_vec_as::<f32>()
+        .unwrap();
+    let got: Vec<f32> = loaded
+        .forward(x)
+        .into_data()
+        .try_into_vec_as::<f32>()
+        .unwrap();
     assert_eq!(want, got);
     assert_ne!(before, want, "the fresh net should differ before loading");
     // A bad file is an error naming it, not a panic.
     std::fs::write(dir.path().join("bad.bpk"), b"nope").unwrap();
-    let err = load_module(loaded, &dir.path().join("bad.bpk")).err().unwrap();
+    let err = load_module(loaded, &dir.path().join("bad.bpk"))
+        .err()
+        .unwrap();
     assert!(err.to_string().contains("bad.bpk"), "{err}");
 }

@@ -1,0 +1,105 @@
+//! Speed benchmark (not a test): CUT training iterations/s for presets and generator inference.
+//!
+//! `cargo run --release -p gan --example bench -- [--iters N] [--warmup W] CONFIG.json...`
+//! Inputs are uniform random maps in [-1, 1], as `scripts/torch_cut_bench.py` and
+//! torch_cpu_bench.md use, so no data loading is timed. Prints one JSON line per measurement.
+use std::path::PathBuf;
+use std::time::Instant;
+
+use burn::module::Module;
+use burn::tensor::{Device, Distribution, Tensor};
+use gan::data::{Dataset, MapImage};
+use gan::{GanConfig, Generator, InitType, Trainer};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
+fn median(mut v: Vec<f64>) -> f64 {
+    v.sort_by(f64::total_cmp);
+    v[v.len() / 2]
+}
+
+fn random_data(size: usize, n: usize, seed: u64) -> Dataset {
+    let mut r = ChaCha8Rng::seed_from_u64(seed);
+    let mut img = |i: usize| MapImage {
+        name: format!("{i}.png"),
+        size,
+        data: (0..size * size).map(|_| r.random_range(-1.0..1.0)).collect(),
+    };
+    Dataset {
+        root: PathBuf::new(),
+        train_a: (0..n).map(&mut img).collect(),
+        train_b: (0..n).map(&mut img).collect(),
+        test_a: Vec::new(),
+        test_pairs: Vec::new(),
+        size,
+    }
+}
+
+fn main() -> Result<(), Box<dyn std::error::Error>> {
+    let mut iters = 10usize;
+    let mut warmup = 3usize;
+    let mut configs = Vec::new();
+    let mut args = std::env::args().skip(1);
+    while let Some(a) = args.next() {
+        match a.as_str() {
+            "--iters" => iters = args.next().ok_or("--iters N")?.parse()?,
+            "--warmup" => warmup = args.next().ok_or("--warmup N")?.parse()?,
+            _ => configs.push(PathBuf::from(a)),
+        }
+    }
+    let threads = rayon::current_num_threads();
+    for path in &configs {
+        let cfg = GanConfig::load(path)?;
+        let s = cfg.model.size;
+        let dev = Device::flex().autodiff();
+        let mut t = Trainer::new(cfg.clone(), random_data(s, 8, 1), dev)?;
+        for _ in 0..warmup {
+            t.step();
+        }
+        let times: Vec<f64> = (0..iters)
+            .map(|_| {
+                let t0 = Instant::now();
+                t.step();
+                t0.elapsed().as_secs_f64()
+            })
+            .collect();
+        let m = median(times.clone());
+        println!(
+            "{{\"bench\":\"train_iter\",\"config\":\"{}\",\"size\":{s},\"ngf\":{},\"n_blocks\":{},\"ndf\":{},\"threads\":{threads},\"median_s\":{m:.4},\"min_s\":{:.4},\"max_s\":{:.4},\"it_per_s\":{:.3},\"g_params\":{},\"d_params\":{}}}",
+            path.display(),
+            cfg.model.ngf,
+            cfg.model.n_blocks,
+            cfg.model.ndf,
+            times.iter().cloned().fold(f64::INFINITY, f64::min),
+            times.iter().cloned().fold(0.0, f64::max),
+            1.0 / m,
+            t.g.num_params(),
+            t.d.num_params()
+        );
+        // Generator inference at 256² (the target) and at the model size.
+        let d = Device::flex();
+        let g = Generator::new(&cfg.model, InitType::Xavier, 0.02, &d);
+        for side in [256usize, s] {
+            let x = Tensor::<4>::random([1, cfg.model.input_nc, side, side], Distribution::Uniform(-1.0, 1.0), &d);
+            for _ in 0..2 {
+                let _ = g.forward(x.clone()).into_data();
+            }
+            let times: Vec<f64> = (0..5)
+                .map(|_| {
+                    let t0 = Instant::now();
+                    let _ = g.forward(x.clone()).into_data();
+                    t0.elapsed().as_secs_f64()
+                })
+                .collect();
+            println!(
+                "{{\"bench\":\"g_inference\",\"config\":\"{}\",\"side\":{side},\"threads\":{threads},\"median_s\":{:.4}}}",
+                path.display(),
+                median(times)
+            );
+            if side == s {
+                break;
+            }
+        }
+    }
+    Ok(())
+}

@@ -1,0 +1,84 @@
+//! `ganslam clean`: the paper's map-cleaning pipeline around a trained generator.
+use std::path::PathBuf;
+
+use anyhow::Context;
+use gan::clean::{CleanOptions, Mode};
+use ogm::io::{MapMode, MapParams, SaveOptions, load_image_as_map, load_map, save_map};
+
+#[derive(clap::Args)]
+pub struct Args {
+    /// Input map: a map_server YAML, or a bare PNG/PGM (then --resolution applies).
+    map: PathBuf,
+    /// Generator weights (burnpack) with its `<stem>.json` beside it.
+    #[arg(long, default_value = "models/cpu-small/generator.bpk")]
+    model: PathBuf,
+    /// Output map_server YAML (the image is written beside it as `<stem>.pgm`).
+    #[arg(long)]
+    out: PathBuf,
+    /// Run the generator over overlapping model-size tiles at native resolution instead of
+    /// squeezing the whole map to the model size.
+    #[arg(long)]
+    tiled: bool,
+    /// Tile overlap as a fraction of the tile side (with --tiled).
+    #[arg(long, default_value_t = 0.5)]
+    overlap: f64,
+    /// Metres per pixel of a bare image input.
+    #[arg(long, default_value_t = 0.05)]
+    resolution: f64,
+    /// Floating-cell removal: known cells with at most this many equal 4-neighbours become
+    /// unknown before the generator. The paper's 2 also erases 1-cell-thick walls, so the
+    /// default is 1.
+    #[arg(long, default_value_t = 1)]
+    floating_max_equal: usize,
+    /// Skip floating-cell removal.
+    #[arg(long)]
+    no_floating_removal: bool,
+}
+
+pub fn run(args: Args) -> anyhow::Result<()> {
+    let is_yaml = args
+        .map
+        .extension()
+        .and_then(|e| e.to_str())
+        .is_some_and(|e| matches!(e.to_ascii_lowercase().as_str(), "yaml" | "yml"));
+    let map = if is_yaml {
+        load_map(&args.map)?
+    } else {
+        load_image_as_map(&args.map, &MapParams::new(args.resolution))?
+    };
+    let dev = gan::default_device();
+    let cleaner = gan::Cleaner::load(&args.model, &dev)
+        .with_context(|| format!("loading generator {}", args.model.display()))?;
+    let opts = CleanOptions {
+        mode: if args.tiled {
+            Mode::Tiled
+        } else {
+            Mode::Resize
+        },
+        thresholds: map.thresholds,
+        floating_max_equal: (!args.no_floating_removal).then_some(args.floating_max_equal),
+        overlap: args.overlap,
+    };
+    // The confidence filter: probabilities (scale maps) against the thresholds; trinary maps
+    // are already classified by map_server's rule on load.
+    let t0 = std::time::Instant::now();
+    let cleaned = if map.mode == MapMode::Scale {
+        cleaner.clean_prob(&map.image_occ, &opts)
+    } else {
+        cleaner.clean_with(&map.to_trinary(), &opts)
+    };
+    let img = save_map(&args.out, &cleaned, &SaveOptions::default())?;
+    let (u, f, o) = cleaned.counts();
+    eprintln!(
+        "{} ({}×{} at {} m, {} mode) cleaned in {:.2} s → {} + {} (free {f}, occupied {o}, unknown {u})",
+        args.map.display(),
+        cleaned.width(),
+        cleaned.height(),
+        cleaned.resolution(),
+        if args.tiled { "tiled" } else { "resize" },
+        t0.elapsed().as_secs_f64(),
+        args.out.display(),
+        img.display()
+    );
+    Ok(())
+}

@@ -1,0 +1,113 @@
+//! `ganslam train`: CUT/QS-Attn training on a `generate`-style dataset folder.
+use std::path::PathBuf;
+
+use anyhow::Context;
+use gan::train::{append_jsonl, run_paths, truncate_log};
+use gan::{GanConfig, Trainer, data::Dataset};
+
+#[derive(clap::Args)]
+pub struct Args {
+    /// Dataset folder with trainA/, trainB/ (and optional testA/, testB/, pairedB/).
+    #[arg(long)]
+    data: PathBuf,
+    /// Preset JSON (configs/gan/cpu-small.json, configs/gan/paper-256.json).
+    #[arg(long)]
+    config: Option<PathBuf>,
+    /// Run folder: losses.jsonl, eval.jsonl, samples/, checkpoint/, generator.bpk.
+    #[arg(long)]
+    out: PathBuf,
+    /// Continue from OUT/checkpoint (same optimizer state, same data order).
+    #[arg(long)]
+    resume: bool,
+    /// Override the preset's iteration cap (0 = the preset's epochs).
+    #[arg(long)]
+    max_iters: Option<u64>,
+}
+
+pub fn run(args: Args) -> anyhow::Result<()> {
+    let cfg = match &args.config {
+        Some(p) => Some(GanConfig::load(p)?),
+        None => None,
+    };
+    let dev = gan::default_device().autodiff();
+    std::fs::create_dir_all(&args.out)
+        .with_context(|| format!("creating {}", args.out.display()))?;
+    let mut trainer = if args.resume {
+        let size = match &cfg {
+            Some(c) => c.model.size,
+            None => {
+                let p = args.out.join("checkpoint").join("config.json");
+                GanConfig::load(&p)?.model.size
+            }
+        };
+        let data = Dataset::open(&args.data, size)?;
+        let mut cfg = cfg;
+        if let (Some(c), Some(m)) = (cfg.as_mut(), args.max_iters) {
+            c.max_iters = m;
+        }
+        let mut t = Trainer::resume(&args.out, cfg, data, dev)?;
+        if let Some(m) = args.max_iters {
+            t.cfg.max_iters = m;
+        }
+        let (losses, evals, _) = run_paths(&args.out);
+        truncate_log(&losses, t.iter)?;
+        truncate_log(&evals, t.iter)?;
+        eprintln!("resuming {} at iteration {}", args.out.display(), t.iter);
+        t
+    } else {
+        let mut cfg = cfg.context("--config is required unless --resume")?;
+        if let Some(m) = args.max_iters {
+            cfg.max_iters = m;
+        }
+        let data = Dataset::open(&args.data, cfg.model.size)?;
+        Trainer::new(cfg, data, dev)?
+    };
+    let (losses, evals, samples) = run_paths(&args.out);
+    let total = trainer.total_iters();
+    let pb = crate::progress::bar(total, "it");
+    pb.set_position(trainer.iter);
+    let mut last = None;
+    while trainer.iter < total {
+        let l = trainer.step();
+        let c = &trainer.cfg;
+        if l.iter % c.log_every.max(1) == 0 || l.iter == total {
+            append_jsonl(&losses, &l)?;
+        }
+        pb.set_message(format!(
+            "D {:.3} G {:.3} NCE {:.3}/{:.3}",
+            l.d, l.g_gan, l.nce_x, l.nce_y
+        ));
+        pb.inc(1);
+        if c.sample_every > 0 && l.iter % c.sample_every == 0 {
+            let png = trainer.sample_grid()?;
+            gan::write_atomic(&samples.join(format!("iter_{:07}.png", l.iter)), &png)?;
+        }
+        if c.eval_every > 0 && l.iter % c.eval_every == 0 {
+            append_jsonl(&evals, &trainer.evaluate())?;
+        }
+        if c.checkpoint_every > 0 && l.iter % c.checkpoint_every == 0 {
+            trainer.save_checkpoint(&args.out)?;
+        }
+        last = Some(l);
+    }
+    pb.finish();
+    trainer.save_checkpoint(&args.out)?;
+    let png = trainer.sample_grid()?;
+    gan::write_atomic(&samples.join(format!("iter_{:07}.png", trainer.iter)), &png)?;
+    let ev = trainer.evaluate();
+    append_jsonl(&evals, &ev)?;
+    if let Some(l) = last {
+        eprintln!(
+            "done: {} iterations; last D {:.4} G_GAN {:.4} NCE_X {:.4} NCE_Y {:.4}",
+            trainer.iter, l.d, l.g_gan, l.nce_x, l.nce_y
+        );
+    }
+    if ev.maps > 0 {
+        eprintln!(
+            "held-out ({} maps): accuracy {:.4} → {:.4}, wall IoU {:.4} → {:.4} (input → output)",
+            ev.maps, ev.input.accuracy, ev.output.accuracy, ev.input.wall_iou, ev.output.wall_iou
+        );
+    }
+    eprintln!("generator: {}", args.out.join("generator.bpk").display());
+    Ok(())
+}
