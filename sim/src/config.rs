@@ -234,7 +234,7 @@ pub struct SensorNoiseConfig {
     /// Probability per beam of a spurious short return (dust, hair, mixed pixels at edges).
     #[serde(default)]
     pub spurious_prob: Param,
-    /// Probability per beam of no return (dark/specular surface): a free ray to max range.
+    /// Probability per beam of no return (dark/specular surface): the beam is dropped.
     #[serde(default)]
     pub dropout_prob: Param,
 }

@@ -15,8 +15,8 @@ pub struct ErrorParams {
     pub range_sigma_m: f64,
     /// Sensor noise: probability per beam of a spurious short return — dust, hair, mixed pixels.
     pub spurious_prob: f64,
-    /// Sensor noise: probability per beam of no return — dark or specular surfaces; the mapper
-    /// then clears a free ray to max range, past the wall.
+    /// Sensor noise: probability per beam of no return — dark or specular surfaces, glancing
+    /// angles; the beam is missing from the scan (a hole in the observation).
     pub dropout_prob: f64,
     /// Linear offsets: odometry distance scale error — wheel radius mis-calibration.
     pub odom_scale_error: f64,
@@ -131,22 +131,30 @@ impl ErrorParams {
         Pose2::new(delta.x * scale, delta.y * scale, delta.yaw + dyaw)
     }
 
-    /// Measured beam from the true range `r` (hit or max range): noise, spurious, dropout.
-    pub fn measure(&self, r: f64, hit: bool, max_range: f64, rng: &mut impl Rng) -> (f64, bool) {
+    /// Measured beam from the true range `r` (hit or max range): noise, spurious return, or
+    /// `None` for a dropout (no return: the beam is missing from the scan, as a mapper that
+    /// ignores invalid ranges sees it).
+    pub fn measure(
+        &self,
+        r: f64,
+        hit: bool,
+        max_range: f64,
+        rng: &mut impl Rng,
+    ) -> Option<(f64, bool)> {
         if !self.has_sensor_noise() {
-            return (r, hit);
+            return Some((r, hit));
         }
         if self.dropout_prob > 0.0 && hit && rng.random_bool(self.dropout_prob) {
-            return (max_range, false);
+            return None;
         }
         if self.spurious_prob > 0.0 && rng.random_bool(self.spurious_prob) {
-            return (rng.random_range(0.0..=r.max(1e-6)), true);
+            return Some((rng.random_range(0.0..=r.max(1e-6)), true));
         }
         if hit && self.range_sigma_m > 0.0 {
             let noisy = (r + normal(rng) * self.range_sigma_m).clamp(0.0, max_range);
-            return (noisy, noisy < max_range);
+            return Some((noisy, noisy < max_range));
         }
-        (r, hit)
+        Some((r, hit))
     }
 }
 

@@ -27,5 +27,5 @@ pub use error::SimError;
 pub use errors::{ErrorEvent, ErrorParams};
 pub use mapping::MapBuilder;
 pub use segments::{RayHit, Segment, SegmentIndex};
-pub use simulator::{Action, Scan, Simulator, StepResult, TrajectoryPoint};
+pub use simulator::{Action, Scan, Simulator, StepResult, TrajectoryPoint, random_actions};
 pub use world::{World, fill_polygon};

@@ -34,6 +34,14 @@ impl Action {
     }
 }
 
+/// `n` uniformly random actions from `seed` (the random policy of PseudoSLAM's benchmarks).
+pub fn random_actions(n: usize, seed: u64) -> Vec<Action> {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed ^ 0xac71_0a5e);
+    (0..n)
+        .map(|_| Action::ALL[rng.random_range(0..3)])
+        .collect()
+}
+
 /// What one action did.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct StepResult {
@@ -563,7 +571,9 @@ impl Simulator {
                     .cast([t.x, t.y], d, h.t, self.range, |j| j == seg);
                 (er, ehit) = cur.map_or((self.range, false), |h| (h.t, true));
             }
-            let (mr, mhit) = self.params.measure(er, ehit, self.range, &mut self.rng);
+            let Some((mr, mhit)) = self.params.measure(er, ehit, self.range, &mut self.rng) else {
+                continue;
+            };
             let (bx, by) = (-a).sin_cos();
             let (lx, ly) = (by * mr, bx * mr);
             let e = sp.transform(lx, ly);
