@@ -1,5 +1,7 @@
 //! Fréchet distance: self-distance, closed-form Gaussians, and scipy's `sqrtm` route.
-use gan::fid::frechet::{FeatureStats, frechet_distance, sqrt_psd, trace_sqrt_product};
+use gan::fid::frechet::{
+    FeatureStats, frechet_distance, sqrt_psd, trace_sqrt_product, trace_sqrt_product_low_rank,
+};
 use nalgebra::{DMatrix, DVector};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -71,16 +73,16 @@ fn diagonal_gaussians_match_the_closed_form() {
     let mu2 = DVector::from_vec(vec![0.0, 1.0, 2.5, -1.0, 3.0]);
     let v1 = [1.0, 4.0, 0.25, 2.0, 9.0];
     let v2 = [2.0, 1.0, 0.25, 0.5, 0.0]; // a zero variance too
-    let s1 = FeatureStats {
-        mean: mu1.clone(),
-        cov: DMatrix::from_diagonal(&DVector::from_row_slice(&v1)),
-        n: 100,
-    };
-    let s2 = FeatureStats {
-        mean: mu2.clone(),
-        cov: DMatrix::from_diagonal(&DVector::from_row_slice(&v2)),
-        n: 100,
-    };
+    let s1 = FeatureStats::from_moments(
+        mu1.clone(),
+        DMatrix::from_diagonal(&DVector::from_row_slice(&v1)),
+        100,
+    );
+    let s2 = FeatureStats::from_moments(
+        mu2.clone(),
+        DMatrix::from_diagonal(&DVector::from_row_slice(&v2)),
+        100,
+    );
     let expected: f64 = (&mu1 - &mu2).norm_squared()
         + v1.iter()
             .zip(&v2)
@@ -95,10 +97,8 @@ fn diagonal_gaussians_match_the_closed_form() {
     let q = nalgebra::Rotation3::from_euler_angles(0.3, -0.7, 1.1).into_inner();
     let mut r = DMatrix::<f64>::identity(5, 5);
     r.view_mut((1, 1), (3, 3)).copy_from(&q);
-    let rot = |s: &FeatureStats| FeatureStats {
-        mean: &r * &s.mean,
-        cov: &r * &s.cov * r.transpose(),
-        n: s.n,
+    let rot = |s: &FeatureStats| {
+        FeatureStats::from_moments(&r * &s.mean, &r * &s.cov * r.transpose(), s.n)
     };
     let got_rot = frechet_distance(&rot(&s1), &rot(&s2)).unwrap();
     assert!(
@@ -123,16 +123,16 @@ fn matches_scipy_sqrtm_route() {
     let fx = fixture();
     let mut checked = 0;
     for case in fx["cov_cases"].as_array().unwrap() {
-        let s1 = FeatureStats {
-            mean: DVector::from_vec(vec_of(&case["mu1"])),
-            cov: mat_of(&case["sigma1"]),
-            n: 0,
-        };
-        let s2 = FeatureStats {
-            mean: DVector::from_vec(vec_of(&case["mu2"])),
-            cov: mat_of(&case["sigma2"]),
-            n: 0,
-        };
+        let s1 = FeatureStats::from_moments(
+            DVector::from_vec(vec_of(&case["mu1"])),
+            mat_of(&case["sigma1"]),
+            0,
+        );
+        let s2 = FeatureStats::from_moments(
+            DVector::from_vec(vec_of(&case["mu2"])),
+            mat_of(&case["sigma2"]),
+            0,
+        );
         let want = case["distance"].as_f64().unwrap();
         let got = frechet_distance(&s1, &s2).unwrap();
         assert!(
@@ -170,4 +170,31 @@ fn bad_features_are_errors() {
     let a = FeatureStats::from_rows(&[vec![1.0f32, 2.0], vec![0.0, 1.0]]).unwrap();
     let b = FeatureStats::from_rows(&[vec![1.0f32, 2.0, 3.0], vec![0.0, 1.0, 0.0]]).unwrap();
     assert!(frechet_distance(&a, &b).is_err());
+}
+
+#[test]
+fn sample_space_route_equals_the_covariance_route() {
+    let mut rng = ChaCha8Rng::seed_from_u64(11);
+    // Fewer samples than dimensions (the FID case), unequal set sizes, either order.
+    for (n1, n2, d) in [(7, 12, 20), (15, 5, 20), (30, 30, 8)] {
+        let a = FeatureStats::from_rows(&random_rows(&mut rng, n1, d, 0.0)).unwrap();
+        let b = FeatureStats::from_rows(&random_rows(&mut rng, n2, d, 0.3)).unwrap();
+        let full = trace_sqrt_product(&a.cov, &b.cov);
+        let low =
+            trace_sqrt_product_low_rank(a.centered.as_ref().unwrap(), b.centered.as_ref().unwrap());
+        // The d×d route sums √ of rounding-level eigenvalues in the null space (≈1e-8 each
+        // here), so the routes agree to ~1e-7, not to machine precision.
+        assert!(
+            (full - low).abs() < 1e-6 * full,
+            "n=({n1},{n2}) d={d}: {full} vs {low}"
+        );
+        // frechet_distance picks the sample-space route here and agrees with the moments.
+        let via_moments = frechet_distance(
+            &FeatureStats::from_moments(a.mean.clone(), a.cov.clone(), n1),
+            &FeatureStats::from_moments(b.mean.clone(), b.cov.clone(), n2),
+        )
+        .unwrap();
+        let direct = frechet_distance(&a, &b).unwrap();
+        assert!((via_moments - direct).abs() < 1e-6 * via_moments.max(1.0));
+    }
 }

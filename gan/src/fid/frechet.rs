@@ -4,6 +4,12 @@
 //! of the non-symmetric product; here the trace comes from two symmetric eigendecompositions
 //! instead: Tr (Σ₁Σ₂)^{1/2} = Σᵢ √λᵢ(Σ₁^{1/2} Σ₂ Σ₁^{1/2}), since Σ₁Σ₂ is similar to that
 //! symmetric PSD matrix. Everything is f64.
+//!
+//! With fewer samples than dimensions (FID on 1,000 maps has 2048-d features) the same trace
+//! is cheaper in sample space: with centred feature rows A (n₁×d) and B (n₂×d),
+//! Σ₁Σ₂ = AᵀA·BᵀB / ((n₁−1)(n₂−1)) has the non-zero eigenvalues of C Cᵀ with C = A Bᵀ, so
+//! Tr (Σ₁Σ₂)^{1/2} = Σᵢ √λᵢ(C Cᵀ) / √((n₁−1)(n₂−1)) — one symmetric eigendecomposition of an
+//! n×n matrix instead of two of d×d. Both routes are tested to agree.
 use nalgebra::{DMatrix, DVector, SymmetricEigen};
 
 use super::FidError;
@@ -15,6 +21,9 @@ pub struct FeatureStats {
     pub cov: DMatrix<f64>,
     /// How many feature vectors the statistics came from.
     pub n: usize,
+    /// The centred feature rows (n × d), kept for the sample-space route; `None` when the
+    /// statistics were given directly.
+    pub centered: Option<DMatrix<f64>>,
 }
 
 impl FeatureStats {
@@ -60,7 +69,22 @@ impl FeatureStats {
             row -= mean.transpose();
         }
         let cov = (x.transpose() * &x) / (n as f64 - 1.0);
-        FeatureStats { mean, cov, n }
+        FeatureStats {
+            mean,
+            cov,
+            n,
+            centered: Some(x),
+        }
+    }
+
+    /// Statistics given directly (no sample-space route).
+    pub fn from_moments(mean: DVector<f64>, cov: DMatrix<f64>, n: usize) -> Self {
+        FeatureStats {
+            mean,
+            cov,
+            n,
+            centered: None,
+        }
     }
 
     pub fn dim(&self) -> usize {
@@ -93,6 +117,24 @@ pub fn trace_sqrt_product(s1: &DMatrix<f64>, s2: &DMatrix<f64>) -> f64 {
         .sum()
 }
 
+/// Tr (Σ₁Σ₂)^{1/2} from centred feature rows `a` (n₁×d) and `b` (n₂×d), in sample space.
+pub fn trace_sqrt_product_low_rank(a: &DMatrix<f64>, b: &DMatrix<f64>) -> f64 {
+    let (n1, n2) = (a.nrows(), b.nrows());
+    let c = a * b.transpose();
+    let g = if n1 <= n2 {
+        &c * c.transpose()
+    } else {
+        c.transpose() * &c
+    };
+    let g = (&g + g.transpose()) * 0.5;
+    let s: f64 = g
+        .symmetric_eigenvalues()
+        .iter()
+        .map(|l| l.max(0.0).sqrt())
+        .sum();
+    s / (((n1 - 1) * (n2 - 1)) as f64).sqrt()
+}
+
 /// The Fréchet distance d² between the Gaussians (μ₁, Σ₁) and (μ₂, Σ₂).
 pub fn frechet_distance(a: &FeatureStats, b: &FeatureStats) -> Result<f64, FidError> {
     let d = a.dim();
@@ -106,7 +148,12 @@ pub fn frechet_distance(a: &FeatureStats, b: &FeatureStats) -> Result<f64, FidEr
         )));
     }
     let diff = &a.mean - &b.mean;
-    let tr = trace_sqrt_product(&a.cov, &b.cov);
+    let tr = match (&a.centered, &b.centered) {
+        (Some(x), Some(y)) if x.nrows().min(y.nrows()) < d && x.ncols() == d && y.ncols() == d => {
+            trace_sqrt_product_low_rank(x, y)
+        }
+        _ => trace_sqrt_product(&a.cov, &b.cov),
+    };
     let dist = diff.dot(&diff) + a.cov.trace() + b.cov.trace() - 2.0 * tr;
     if !dist.is_finite() {
         return Err(FidError::Features(format!(
