@@ -19,6 +19,8 @@ struct Cli {
 #[derive(Subcommand)]
 enum Command {
     // Subcommands are registered here, one line each.
+    #[command(about = "The whole pipeline at small scale on the bundled data → DIR/report.md")]
+    Demo(cmd::demo::Args),
     #[command(about = "Generate the paired erroneous/clean map dataset (trainA/trainB/testA/testB/pairedB)")]
     Generate(cmd::generate::Args),
     #[command(about = "Rasterize HouseExpo plans (file, folder or json.tar.gz) into map_server maps")]
@@ -45,6 +47,7 @@ fn main() -> anyhow::Result<()> {
     let cli = Cli::parse();
     match cli.command {
         // One arm per subcommand: `Command::X(a) => cmd::x::run(a),`
+        Command::Demo(a) => cmd::demo::run(a),
         Command::Generate(a) => cmd::generate::run(a),
         Command::Render(a) => cmd::render::run(a),
         Command::Info(a) => cmd::info::run(a),

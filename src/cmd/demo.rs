@@ -1,0 +1,360 @@
+//! `ganslam demo --out DIR`: the whole pipeline at small scale on the bundled data, one stage per
+//! subcommand run in-process with the same arguments a user would type:
+//!
+//! 1. `render` the bundled HouseExpo plans (clean floor plans),
+//! 2. `simulate` one exploration episode with the paper's five SLAM errors,
+//! 3. `generate` erroneous/clean pairs with exploration agents,
+//! 4. `eval` the shipped generator on those pairs (and `--baseline`, the inputs themselves),
+//! 5. `map` the bundled Intel laser-log piece, cleaning the map with the shipped generator,
+//!
+//! then writes `DIR/report.md` with each stage's outcome, timings, tables and pictures.
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use anyhow::{Context, bail};
+use clap::FromArgMatches;
+
+#[derive(clap::Args)]
+pub struct Args {
+    /// Output folder (created; stage folders inside are overwritten).
+    #[arg(long, default_value = "demo")]
+    out: PathBuf,
+    /// Bundled plans to use.
+    #[arg(long, default_value = "houseexpo/samples")]
+    plans: PathBuf,
+    /// Shipped generator.
+    #[arg(long, default_value = "models/cpu-small/generator.bpk")]
+    model: PathBuf,
+    /// Bundled CARMEN laser-log piece to map.
+    #[arg(long, default_value = "slam/data/intel-head.gfs.log")]
+    log: PathBuf,
+    /// Plans used for the paired dataset.
+    #[arg(long, default_value_t = 10)]
+    limit: usize,
+    /// Seed of every random choice in the demo.
+    #[arg(long, default_value_t = 7)]
+    seed: u64,
+}
+
+/// Parse a subcommand's `Args` from words, exactly as the CLI would.
+fn parse<A: clap::Args + FromArgMatches>(name: &'static str, words: &[String]) -> anyhow::Result<A> {
+    let cmd = A::augment_args(clap::Command::new(name));
+    let matches = cmd
+        .try_get_matches_from(std::iter::once(name.to_string()).chain(words.iter().cloned()))
+        .with_context(|| format!("demo: bad arguments for `{name}`"))?;
+    Ok(A::from_arg_matches(&matches)?)
+}
+
+fn words(parts: &[&dyn AsRef<std::ffi::OsStr>]) -> Vec<String> {
+    parts
+        .iter()
+        .map(|p| p.as_ref().to_string_lossy().into_owned())
+        .collect()
+}
+
+struct Stage {
+    name: &'static str,
+    command: String,
+    seconds: f64,
+    outcome: Result<(), String>,
+}
+
+fn run_stage<A: clap::Args + FromArgMatches>(
+    stages: &mut Vec<Stage>,
+    name: &'static str,
+    w: Vec<String>,
+    run: fn(A) -> anyhow::Result<()>,
+) -> bool {
+    eprintln!("\n== demo stage: ganslam {name} {}", w.join(" "));
+    let t = Instant::now();
+    let outcome = parse::<A>(name, &w)
+        .and_then(run)
+        .map_err(|e| format!("{e:#}"));
+    if let Err(e) = &outcome {
+        eprintln!("   stage `{name}` failed: {e}");
+    }
+    let ok = outcome.is_ok();
+    stages.push(Stage {
+        name,
+        command: format!("ganslam {name} {}", w.join(" ")),
+        seconds: t.elapsed().as_secs_f64(),
+        outcome,
+    });
+    ok
+}
+
+fn count_files(dir: &Path, ext: &str) -> usize {
+    std::fs::read_dir(dir)
+        .map(|rd| {
+            rd.filter_map(Result::ok)
+                .filter(|e| e.path().extension().is_some_and(|x| x == ext))
+                .count()
+        })
+        .unwrap_or(0)
+}
+
+/// A report file's Markdown, with headings pushed down one level, if it exists.
+fn embed_markdown(path: &Path, rel_prefix: &str) -> Option<String> {
+    let text = std::fs::read_to_string(path).ok()?;
+    let mut out = String::new();
+    for line in text.lines() {
+        let line = if line.starts_with('#') {
+            format!("#{line}")
+        } else {
+            line.to_string()
+        };
+        // Image links inside the embedded report are relative to its own folder.
+        out.push_str(&line.replace("](", &format!("]({rel_prefix}/")).replace(
+            &format!("]({rel_prefix}/http"),
+            "](http",
+        ));
+        out.push('\n');
+    }
+    Some(out)
+}
+
+pub fn run(args: Args) -> anyhow::Result<()> {
+    let t0 = Instant::now();
+    let out = &args.out;
+    std::fs::create_dir_all(out).with_context(|| format!("cannot create {}", out.display()))?;
+    if !args.plans.exists() {
+        bail!(
+            "{}: bundled plans not found; run the demo from the repository root or pass --plans",
+            args.plans.display()
+        );
+    }
+    let seed = args.seed.to_string();
+    let mut stages = Vec::new();
+
+    // 1. Clean floor plans.
+    let render_dir = out.join("render");
+    run_stage(
+        &mut stages,
+        "render",
+        words(&[&args.plans, &"--resolution", &"0.05", &"--out", &render_dir]),
+        super::render::run,
+    );
+
+    // 2. One episode with every SLAM error, on the first bundled plan.
+    let first_plan = first_json(&args.plans)?;
+    let sim_dir = out.join("simulate");
+    run_stage(
+        &mut stages,
+        "simulate",
+        words(&[
+            &first_plan,
+            &"--config",
+            &"configs/sim/gan-slam.json",
+            &"--steps",
+            &"300",
+            &"--seed",
+            &seed,
+            &"--out",
+            &sim_dir,
+        ]),
+        super::simulate::run,
+    );
+
+    // 3. Paired dataset.
+    let data_dir = out.join("dataset");
+    let sheet = out.join("pairs.png");
+    let limit = args.limit.to_string();
+    let generated = run_stage(
+        &mut stages,
+        "generate",
+        words(&[
+            &"--plans",
+            &args.plans,
+            &"--split",
+            &"all",
+            &"--config",
+            &"configs/generate/gan-slam.json",
+            &"--out",
+            &data_dir,
+            &"--limit",
+            &limit,
+            &"--sheet",
+            &sheet,
+        ]),
+        super::generate::run,
+    );
+
+    // 4. Shipped generator vs the uncleaned inputs, on held-out pairs (the test split if it has
+    // samples; the shipped model never saw any of these plans either way).
+    let split = if count_files(&data_dir.join("testA"), "png") > 0 {
+        "test"
+    } else {
+        "train"
+    };
+    let eval_dir = out.join("eval");
+    let base_dir = out.join("eval-baseline");
+    if generated {
+        run_stage(
+            &mut stages,
+            "eval",
+            words(&[
+                &"--model", &args.model, &"--data", &data_dir, &"--split", &split, &"--n",
+                &"200", &"--out", &eval_dir, &"--seed", &seed,
+            ]),
+            super::eval::run,
+        );
+        run_stage(
+            &mut stages,
+            "eval",
+            words(&[
+                &"--baseline", &"--data", &data_dir, &"--split", &split, &"--n", &"200",
+                &"--out", &base_dir, &"--seed", &seed,
+            ]),
+            super::eval::run,
+        );
+    }
+
+    // 5. Map the bundled real laser log (corrected poses + seeded odometry noise), cleaned.
+    let map_dir = out.join("map");
+    run_stage(
+        &mut stages,
+        "map",
+        words(&[
+            &args.log,
+            &"--config",
+            &"configs/slam/carmen.json",
+            &"--out",
+            &map_dir,
+            &"--model",
+            &args.model,
+            &"--add-odometry-noise",
+            &"--noise-seed",
+            &seed,
+        ]),
+        super::map::run,
+    );
+
+    let report = report_markdown(&args, &stages, t0.elapsed().as_secs_f64());
+    let path = out.join("report.md");
+    ogm::io::write_atomic(&path, report.as_bytes())
+        .with_context(|| format!("cannot write {}", path.display()))?;
+    let failed: Vec<_> = stages.iter().filter(|s| s.outcome.is_err()).collect();
+    eprintln!(
+        "\ndemo: {} stages, {} failed, {:.1} s → {}",
+        stages.len(),
+        failed.len(),
+        t0.elapsed().as_secs_f64(),
+        path.display()
+    );
+    if !failed.is_empty() {
+        bail!(
+            "demo stages failed: {}",
+            failed.iter().map(|s| s.name).collect::<Vec<_>>().join(", ")
+        );
+    }
+    Ok(())
+}
+
+fn first_json(dir: &Path) -> anyhow::Result<PathBuf> {
+    if dir.is_file() {
+        return Ok(dir.to_path_buf());
+    }
+    let mut plans: Vec<PathBuf> = std::fs::read_dir(dir)
+        .with_context(|| format!("cannot list {}", dir.display()))?
+        .filter_map(Result::ok)
+        .map(|e| e.path())
+        .filter(|p| p.extension().is_some_and(|x| x == "json"))
+        .collect();
+    plans.sort();
+    plans
+        .into_iter()
+        .next()
+        .with_context(|| format!("{}: no .json plans", dir.display()))
+}
+
+fn report_markdown(args: &Args, stages: &[Stage], total: f64) -> String {
+    let out = &args.out;
+    let mut md = String::new();
+    let _ = writeln!(md, "# ganslam demo report\n");
+    let _ = writeln!(
+        md,
+        "The whole pipeline at small scale on the bundled data (seed {}), {:.1} s in total.\n",
+        args.seed, total
+    );
+    let _ = writeln!(md, "| stage | command | time (s) | outcome |\n|---|---|---:|---|");
+    for s in stages {
+        let outcome = match &s.outcome {
+            Ok(()) => "ok".to_string(),
+            Err(e) => format!("**failed**: {}", e.replace('|', "\\|").replace('\n', " ")),
+        };
+        let _ = writeln!(
+            md,
+            "| {} | `{}` | {:.1} | {} |",
+            s.name, s.command, s.seconds, outcome
+        );
+    }
+
+    let _ = writeln!(md, "\n## 1. Clean floor plans (`render`)\n");
+    let rendered = count_files(&out.join("render"), "yaml");
+    let _ = writeln!(
+        md,
+        "{rendered} plans rasterized at 0.05 m/cell into map_server PGM+YAML (`render/`)."
+    );
+    if let Some(png) = first_file(&out.join("render"), "png") {
+        let _ = writeln!(md, "\n![a rendered plan](render/{png})");
+    }
+
+    let _ = writeln!(md, "\n## 2. One simulated episode (`simulate`)\n");
+    let _ = writeln!(
+        md,
+        "Erroneous map (grey unknown, white free, black occupied) with the true (green) and \
+         estimated (red) trajectories; `simulate/errors.json` lists every drawn error.\n"
+    );
+    if out.join("simulate/preview.png").exists() {
+        let _ = writeln!(md, "![simulated episode](simulate/preview.png)");
+    }
+
+    let _ = writeln!(md, "\n## 3. Paired dataset (`generate`)\n");
+    let d = out.join("dataset");
+    let _ = writeln!(
+        md,
+        "trainA/trainB: {} / {} images, testA/testB: {} / {}, pairedB: {}.",
+        count_files(&d.join("trainA"), "png"),
+        count_files(&d.join("trainB"), "png"),
+        count_files(&d.join("testA"), "png"),
+        count_files(&d.join("testB"), "png"),
+        count_files(&d.join("pairedB"), "png"),
+    );
+    if out.join("pairs.png").exists() {
+        let _ = writeln!(md, "\nErroneous map | paired clean map:\n\n![pairs](pairs.png)");
+    }
+
+    let _ = writeln!(md, "\n## 4. Cleaning with the shipped generator (`eval`)\n");
+    for (dir, title) in [("eval", "Generator outputs"), ("eval-baseline", "Uncleaned inputs (baseline)")] {
+        if let Some(body) = embed_markdown(&out.join(dir).join("report.md"), dir) {
+            let _ = writeln!(md, "### {title}\n\n{body}");
+        }
+    }
+
+    let _ = writeln!(md, "\n## 5. Mapping the bundled Intel laser log (`map`)\n");
+    let map_dir = out.join("map");
+    for (file, caption) in [
+        ("map.png", "raw map with trajectory"),
+        ("map_clean.png", "GAN-cleaned map"),
+    ] {
+        if map_dir.join(file).exists() {
+            let _ = writeln!(md, "![{caption}](map/{file})\n");
+        }
+    }
+    if let Some(body) = embed_markdown(&map_dir.join("summary.md"), "map") {
+        let _ = writeln!(md, "{body}");
+    }
+    md
+}
+
+fn first_file(dir: &Path, ext: &str) -> Option<String> {
+    let mut names: Vec<String> = std::fs::read_dir(dir)
+        .ok()?
+        .filter_map(Result::ok)
+        .map(|e| e.file_name().to_string_lossy().into_owned())
+        .filter(|n| n.ends_with(&format!(".{ext}")))
+        .collect();
+    names.sort();
+    names.into_iter().next()
+}
