@@ -73,7 +73,11 @@ impl RasterOptions {
     pub fn pixels_per_metre(&self) -> f64 {
         let m = 1.0 / self.resolution;
         let r = m.round();
-        if (m - r).abs() <= 1e-9 * m.abs() { r } else { m }
+        if (m - r).abs() <= 1e-9 * m.abs() {
+            r
+        } else {
+            m
+        }
     }
 }
 
@@ -112,7 +116,9 @@ pub fn rasterize(plan: &Plan, opts: &RasterOptions) -> Result<TrinaryGrid, PlanE
     let m = opts.pixels_per_metre();
     let lim = (i64::MAX / 8) as f64;
     if plan.verts.iter().flatten().any(|c| (c * m).abs() > lim) {
-        return Err(raster_err("coordinates too large for this resolution".into()));
+        return Err(raster_err(
+            "coordinates too large for this resolution".into(),
+        ));
     }
     let poly = lattice_polygon(plan, m);
     let (mut lo, mut hi) = ([i64::MAX; 2], [i64::MIN; 2]);
@@ -134,7 +140,10 @@ pub fn rasterize(plan: &Plan, opts: &RasterOptions) -> Result<TrinaryGrid, PlanE
     }
     let (w, h) = (w as usize, h as usize);
     // Shift so that the grid's cell (0, 0) is lattice point (X_min − b, Y_min − b).
-    let shifted: Vec<[i64; 2]> = poly.iter().map(|q| [q[0] - lo[0] + b, q[1] - lo[1] + b]).collect();
+    let shifted: Vec<[i64; 2]> = poly
+        .iter()
+        .map(|q| [q[0] - lo[0] + b, q[1] - lo[1] + b])
+        .collect();
     let res = 1.0 / m;
     let origin = Pose2::new(
         ((lo[0] - b) as f64 - 0.5) * res,
@@ -158,12 +167,22 @@ struct Crossing {
 
 fn div_floor(a: i64, b: i64) -> i64 {
     let q = a / b;
-    if (a % b != 0) && ((a < 0) != (b < 0)) { q - 1 } else { q }
+    if (a % b != 0) && ((a < 0) != (b < 0)) {
+        q - 1
+    } else {
+        q
+    }
 }
 
 /// Mark free the lattice points `(col, row)` of a `w × h` raster inside the integer polygon
 /// `poly` (even–odd scanline rule, as OpenCV's fill) and its edges drawn by `rule`.
-pub(crate) fn fill_polygon(poly: &[[i64; 2]], w: usize, h: usize, rule: FillRule, data: &mut [Cell]) {
+pub(crate) fn fill_polygon(
+    poly: &[[i64; 2]],
+    w: usize,
+    h: usize,
+    rule: FillRule,
+    data: &mut [Cell],
+) {
     let n = poly.len();
     let (wi, hi) = (w as i64, h as i64);
     // Crossings of row y by edge (a, b) under the half-open rule ymin ≤ y < ymax, gathered per
@@ -273,7 +292,10 @@ fn bresenham8(a: [i64; 2], b: [i64; 2], set: &mut impl FnMut(i64, i64)) {
     }
     for k in 0..=big {
         let m = -div_floor(-(2 * small * k - big), 2 * big); // ceil division
-        set(a[0] + k * major[0] + m * minor[0], a[1] + k * major[1] + m * minor[1]);
+        set(
+            a[0] + k * major[0] + m * minor[0],
+            a[1] + k * major[1] + m * minor[1],
+        );
     }
 }
 
@@ -318,7 +340,10 @@ mod tests {
     #[test]
     fn bresenham_follows_opencv_line_iterator() {
         // Hand-traced from OpenCV's LineIterator (err = dx − 2dy; minor step when err < 0).
-        assert_eq!(line([0, 0], [4, 1]), vec![(0, 0), (1, 0), (2, 0), (3, 1), (4, 1)]);
+        assert_eq!(
+            line([0, 0], [4, 1]),
+            vec![(0, 0), (1, 0), (2, 0), (3, 1), (4, 1)]
+        );
         // Drawn from the left end, so reversing the edge gives the same pixels.
         assert_eq!(line([4, 1], [0, 0]), line([0, 0], [4, 1]));
         assert_eq!(line([0, 0], [1, 3]), vec![(0, 0), (0, 1), (1, 2), (1, 3)]);
@@ -335,7 +360,11 @@ mod tests {
         fill_polygon(&tri, 8, 8, FillRule::Lattice, &mut lat);
         fill_polygon(&tri, 8, 8, FillRule::OpenCv, &mut cv);
         let extra: Vec<usize> = (0..64).filter(|&i| cv[i] != lat[i]).collect();
-        assert!(lat.iter().zip(&cv).all(|(l, c)| *l != Cell::Free || *c == Cell::Free));
+        assert!(
+            lat.iter()
+                .zip(&cv)
+                .all(|(l, c)| *l != Cell::Free || *c == Cell::Free)
+        );
         // The hypotenuse from (0,3) to (7,0): Bresenham rounds x·3/7 to the nearest row.
         assert!(!extra.is_empty());
         for i in extra {
@@ -382,7 +411,16 @@ mod tests {
     #[test]
     fn one_cell_gap_between_walls_stays_occupied() {
         // U shape: two 2-wide arms with one lattice column (x = 3) between x = 2 and x = 4.
-        let u = [[0, 0], [0, 5], [2, 5], [2, 1], [4, 1], [4, 5], [6, 5], [6, 0]];
+        let u = [
+            [0, 0],
+            [0, 5],
+            [2, 5],
+            [2, 1],
+            [4, 1],
+            [4, 5],
+            [6, 5],
+            [6, 0],
+        ];
         let d = run(&u, 7, 6);
         assert_eq!(d[3 * 7 + 3], Cell::Occupied);
         assert_eq!(d[7 + 3], Cell::Free); // on the bottom of the notch

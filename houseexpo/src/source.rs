@@ -208,7 +208,8 @@ fn read_tar(
         .entries()
         .map_err(|e| fail(&last, "cannot read", e))?;
     for entry in entries {
-        let mut entry = entry.map_err(|e| fail(&format!("after member `{last}`"), "corrupt or truncated", e))?;
+        let mut entry = entry
+            .map_err(|e| fail(&format!("after member `{last}`"), "corrupt or truncated", e))?;
         if !entry.header().entry_type().is_file() {
             continue;
         }

@@ -39,10 +39,7 @@ impl Plan {
             return Err(PlanError::invalid(
                 file,
                 "verts",
-                format!(
-                    "{} vertices; a polygon needs at least 3",
-                    self.verts.len()
-                ),
+                format!("{} vertices; a polygon needs at least 3", self.verts.len()),
             ));
         }
         for (i, v) in self.verts.iter().enumerate() {
@@ -79,7 +76,8 @@ impl Plan {
                 ]
             })
             .collect();
-        check_polygon(&pts, strict).map_err(|e| PlanError::invalid(file, "verts", e.describe(&self.verts)))
+        check_polygon(&pts, strict)
+            .map_err(|e| PlanError::invalid(file, "verts", e.describe(&self.verts)))
     }
 
     fn check_bbox(&self, file: &str) -> Result<(), PlanError> {
@@ -206,7 +204,10 @@ fn orient(a: [i64; 2], b: [i64; 2], c: [i64; 2]) -> i128 {
 
 /// `c` lies within the bounding box of `a`–`b` (used once `a, b, c` are known collinear).
 fn within(a: [i64; 2], b: [i64; 2], c: [i64; 2]) -> bool {
-    c[0] >= a[0].min(b[0]) && c[0] <= a[0].max(b[0]) && c[1] >= a[1].min(b[1]) && c[1] <= a[1].max(b[1])
+    c[0] >= a[0].min(b[0])
+        && c[0] <= a[0].max(b[0])
+        && c[1] >= a[1].min(b[1])
+        && c[1] <= a[1].max(b[1])
 }
 
 #[derive(Debug, PartialEq, Eq)]
@@ -382,8 +383,14 @@ mod tests {
         let sq = [[0, 0], [0, 10], [10, 10], [10, 0]];
         assert_eq!(check_polygon(&sq, true), Ok(()));
         let bowtie = [[0, 0], [10, 10], [10, 0], [0, 6]];
-        assert_eq!(check_polygon(&bowtie, true), Err(PolygonFault::Crossing(0, 2)));
-        assert_eq!(check_polygon(&bowtie, false), Err(PolygonFault::Crossing(0, 2)));
+        assert_eq!(
+            check_polygon(&bowtie, true),
+            Err(PolygonFault::Crossing(0, 2))
+        );
+        assert_eq!(
+            check_polygon(&bowtie, false),
+            Err(PolygonFault::Crossing(0, 2))
+        );
     }
 
     #[test]
@@ -394,12 +401,27 @@ mod tests {
         let touch = [[0, 0], [0, 10], [10, 10], [10, 0], [6, 0], [5, 10], [4, 0]];
         assert_eq!(check_polygon(&touch, true), Err(PolygonFault::Touch(1, 4)));
         let pinch = [[0, 0], [0, 10], [5, 5], [10, 10], [10, 0], [5, 5]];
-        assert!(matches!(check_polygon(&pinch, true), Err(PolygonFault::Touch(_, _))));
+        assert!(matches!(
+            check_polygon(&pinch, true),
+            Err(PolygonFault::Touch(_, _))
+        ));
         // A zero-width wall end: up to (5, 8) and back down the same line.
-        let spike = [[0, 0], [0, 10], [10, 10], [10, 0], [5, 0], [5, 8], [5, 3], [4, 0]];
+        let spike = [
+            [0, 0],
+            [0, 10],
+            [10, 10],
+            [10, 0],
+            [5, 0],
+            [5, 8],
+            [5, 3],
+            [4, 0],
+        ];
         assert_eq!(check_polygon(&spike, true), Err(PolygonFault::Spike(4)));
         let rep = [[0, 0], [0, 10], [0, 10], [10, 0]];
-        assert_eq!(check_polygon(&rep, true), Err(PolygonFault::RepeatedVertex(1)));
+        assert_eq!(
+            check_polygon(&rep, true),
+            Err(PolygonFault::RepeatedVertex(1))
+        );
         // The weak level (what HouseExpo needs) accepts touching, fold-backs and repeats.
         for p in [&touch[..], &pinch, &spike, &rep] {
             assert_eq!(check_polygon(p, false), Ok(()), "{p:?}");
@@ -408,7 +430,10 @@ mod tests {
         assert_eq!(check_polygon(&flat, true), Err(PolygonFault::Spike(1)));
         assert_eq!(check_polygon(&flat, false), Err(PolygonFault::ZeroArea));
         let symmetric_bowtie = [[0, 0], [10, 10], [10, 0], [0, 10]];
-        assert_eq!(check_polygon(&symmetric_bowtie, false), Err(PolygonFault::ZeroArea));
+        assert_eq!(
+            check_polygon(&symmetric_bowtie, false),
+            Err(PolygonFault::ZeroArea)
+        );
     }
 
     #[test]
@@ -416,7 +441,9 @@ mod tests {
         // Deterministic LCG; star-shaped polygons with jitter are sometimes simple, sometimes not.
         let mut s: u64 = 0x9e3779b97f4a7c15;
         let mut next = || {
-            s = s.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            s = s
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
             (s >> 33) as i64
         };
         let (mut simple, mut not) = (0, 0);
@@ -426,7 +453,10 @@ mod tests {
                 .map(|k| {
                     let t = k as f64 / n as f64 * std::f64::consts::TAU;
                     let r = 100.0 + (next() % 400) as f64;
-                    [(r * t.cos()) as i64 + next() % 150, (r * t.sin()) as i64 + next() % 150]
+                    [
+                        (r * t.cos()) as i64 + next() % 150,
+                        (r * t.sin()) as i64 + next() % 150,
+                    ]
                 })
                 .collect();
             p.dedup();
@@ -434,15 +464,14 @@ mod tests {
                 continue;
             }
             let fast = check_polygon(&p, true);
-            if matches!(fast, Err(PolygonFault::Spike(_)) | Err(PolygonFault::ZeroArea)) {
+            if matches!(
+                fast,
+                Err(PolygonFault::Spike(_)) | Err(PolygonFault::ZeroArea)
+            ) {
                 continue;
             }
             assert_eq!(fast.is_ok(), brute(&p), "{p:?}");
-            if fast.is_ok() {
-                simple += 1
-            } else {
-                not += 1
-            }
+            if fast.is_ok() { simple += 1 } else { not += 1 }
         }
         assert!(simple > 20 && not > 20, "simple {simple}, not {not}");
     }

@@ -4,12 +4,14 @@
 
 use std::path::Path;
 
-use houseexpo::{FillRule, Plan, PlanSource, RasterOptions, lattice_polygon, pick_count, rasterize};
+use houseexpo::{
+    FillRule, Plan, PlanSource, RasterOptions, lattice_polygon, pick_count, rasterize,
+};
 use ogm::Cell;
 
 const SAMPLES: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/samples");
-/// The issue allows "a few differing pixels per plan"; the OpenCV rule reproduces them exactly.
-const MAX_DIFF: usize = 0;
+// The issue allows "a few differing pixels per plan"; the OpenCV rule reproduces every pixel,
+// so the tests demand zero.
 
 struct Diff {
     total: usize,
@@ -40,7 +42,10 @@ fn compare(plan: &Plan, png: &Path) -> Diff {
         d.free_ours += usize::from(ours);
         if png_free != ours {
             if d.total < 10 {
-                println!("  {}: differs at col {x} row {y} (PNG free: {png_free})", plan.id);
+                println!(
+                    "  {}: differs at col {x} row {y} (PNG free: {png_free})",
+                    plan.id
+                );
             }
             d.total += 1;
         }
@@ -58,7 +63,7 @@ fn bundled_plans_match_the_original_renders() {
         let png = Path::new(SAMPLES).join("png").join(format!("{name}.png"));
         let d = compare(&plan, &png);
         let pick = pick_count(&lattice_polygon(&plan, 100.0));
-        assert!(d.total <= MAX_DIFF, "{name}: {} pixels differ", d.total);
+        assert_eq!(d.total, 0, "{name}: {} pixels differ", d.total);
         println!(
             "{name}: {} vertices, {} differing pixels, free ours {} / png {} / Pick {}",
             plan.verts.len(),
@@ -76,7 +81,8 @@ fn bundled_plans_match_the_original_renders() {
 
 #[test]
 fn grid_geometry_puts_cell_centres_on_the_lattice() {
-    let plan = Plan::load(Path::new(SAMPLES).join("1f99717550c31ae321ca2313edceedcc.json")).unwrap();
+    let plan =
+        Plan::load(Path::new(SAMPLES).join("1f99717550c31ae321ca2313edceedcc.json")).unwrap();
     let g = rasterize(
         &plan,
         &RasterOptions {
@@ -98,7 +104,10 @@ fn grid_geometry_puts_cell_centres_on_the_lattice() {
     assert_eq!(g.get(2, 3), Some(&Cell::Occupied));
     // Inside the kitchen, on the wall x ∈ [2.88, 3.0] (lattice 57…60) at y = 0.5 m, and in the
     // doorway (y = 1.7 m): wall interior occupied, doorway free.
-    let cell = |x: f64, y: f64| *g.get(((x * 20.0) as usize) - 2 + 3, ((y * 20.0) as usize) - 2 + 3).unwrap();
+    let cell = |x: f64, y: f64| {
+        *g.get(((x * 20.0) as usize) - 2 + 3, ((y * 20.0) as usize) - 2 + 3)
+            .unwrap()
+    };
     assert_eq!(cell(1.0, 1.0), Cell::Free);
     assert_eq!(cell(2.95, 0.5), Cell::Occupied);
     assert_eq!(cell(2.95, 1.7), Cell::Free);
@@ -130,7 +139,10 @@ fn free_cells_equal_picks_count_at_several_resolutions() {
             if res <= 0.01 {
                 assert_eq!(free, pick_count(&poly), "{name} at {res}");
             } else {
-                assert!(free > 0 && free <= g.meta().len() as i128, "{name} at {res}");
+                assert!(
+                    free > 0 && free <= g.meta().len() as i128,
+                    "{name} at {res}"
+                );
             }
         }
     }
@@ -139,7 +151,10 @@ fn free_cells_equal_picks_count_at_several_resolutions() {
 /// All 45 plans of the shared sample set, when present (skips with a message otherwise).
 #[test]
 fn shared_sample_plans_match_the_original_renders() {
-    let dir = Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/../../shared/data/houseexpo"));
+    let dir = Path::new(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../shared/data/houseexpo"
+    ));
     if !dir.join("png").is_dir() {
         eprintln!("skipped: {} not found", dir.display());
         return;
@@ -149,7 +164,7 @@ fn shared_sample_plans_match_the_original_renders() {
     for item in source.iter() {
         let (name, plan) = item.expect("shared plan is valid");
         let d = compare(&plan, &dir.join("png").join(format!("{name}.png")));
-        assert!(d.total <= MAX_DIFF, "{name}: {} pixels differ", d.total);
+        assert_eq!(d.total, 0, "{name}: {} pixels differ", d.total);
         n += 1;
     }
     assert_eq!(n, 45);
