@@ -289,7 +289,10 @@ mod tests {
             ..Default::default()
         };
         let (p, s) = match_bnb(&grids, &scan.hits, &guess, &params, 0.3).unwrap();
-        assert!((p.x - truth.x).hypot(p.y - truth.y) < 0.08, "{p:?} score {s}");
+        assert!(
+            (p.x - truth.x).hypot(p.y - truth.y) < 0.08,
+            "{p:?} score {s}"
+        );
         assert!(wrap_angle(p.yaw - truth.yaw).abs() < 1f64.to_radians());
         // The same search with an unreachable threshold reports nothing.
         assert!(match_bnb(&grids, &scan.hits, &guess, &params, 0.99).is_none());

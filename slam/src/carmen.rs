@@ -145,10 +145,9 @@ pub fn parse_log(
                 }
             }
             "ROBOTLASER1" => log.scans.push(parse_robotlaser(&fields).map_err(err)?),
-            "RAWLASER1" | "RAWLASER2" | "RAWLASER3" | "RAWLASER4" => {
-                log.scans
-                    .push(parse_rawlaser(&fields, last_odom).map_err(err)?)
-            }
+            "RAWLASER1" | "RAWLASER2" | "RAWLASER3" | "RAWLASER4" => log
+                .scans
+                .push(parse_rawlaser(&fields, last_odom).map_err(err)?),
             _ => log.skipped += 1,
         }
     }
@@ -163,9 +162,12 @@ fn num(fields: &[&str], i: usize, what: &str) -> Result<f64, String> {
             fields.len()
         )
     })?;
-    let v: f64 = s
-        .parse()
-        .map_err(|_| format!("{}: field {i} ({what}) is {s:?}, expected a number", fields[0]))?;
+    let v: f64 = s.parse().map_err(|_| {
+        format!(
+            "{}: field {i} ({what}) is {s:?}, expected a number",
+            fields[0]
+        )
+    })?;
     if v.is_finite() {
         Ok(v)
     } else {
@@ -378,7 +380,11 @@ mod tests {
         let bad = [
             ("ODOM 1 2\n", 1, "expected at least 10 fields"),
             ("\nFLASER 3 1 2 x 0 0 0 0 0 0 1 h 1\n", 2, "field 4 (range)"),
-            ("FLASER 5 1 2 3 0 0 0 0 0 0 1 h 1", 1, "expected at least 16"),
+            (
+                "FLASER 5 1 2 3 0 0 0 0 0 0 1 h 1",
+                1,
+                "expected at least 16",
+            ),
             ("FLASER -2 1 2", 1, "expected a beam count"),
             ("ODOM 1 2 nan 0 0 0 1 h 1", 1, "finite"),
             (
@@ -415,7 +421,8 @@ mod tests {
         let p = if p.exists() {
             p.to_path_buf()
         } else {
-            Path::new(env!("CARGO_MANIFEST_DIR")).join("../../shared/data/real/carmen/intel.gfs.log")
+            Path::new(env!("CARGO_MANIFEST_DIR"))
+                .join("../../shared/data/real/carmen/intel.gfs.log")
         };
         if !p.exists() {
             eprintln!("skipping: {} not found", p.display());

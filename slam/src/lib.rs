@@ -21,13 +21,19 @@
 pub mod bnb;
 pub mod carmen;
 pub mod lidar3d;
+pub mod mapper;
 pub mod matcher;
 pub mod metrics;
+pub mod odometry;
 pub mod posegraph;
 pub mod submap;
 pub mod trajectory;
 
 pub use carmen::{CarmenLog, LaserScan, ReadOptions, read_log};
+pub use mapper::{Mapper2d, MapperConfig, MapperStats};
+pub use odometry::OdometryNoise;
+pub use posegraph::PoseGraph;
+pub use submap::Submap;
 pub use trajectory::Trajectory;
 
 /// Clock offset of the GMapping-corrected Intel log (`intel.gfs.log`, rebased to 0) onto the

@@ -318,7 +318,11 @@ pub(crate) mod tests {
         let res = 0.05;
         let mut sub = Submap::new(Pose2::default(), res, LogOddsParams::default(), 2.0, 0.1);
         // Build the map from a few scans at known poses, as local SLAM would.
-        for p in [Pose2::default(), Pose2::new(0.3, 0.1, 0.05), Pose2::new(-0.2, 0.3, -0.1)] {
+        for p in [
+            Pose2::default(),
+            Pose2::new(0.3, 0.1, 0.05),
+            Pose2::new(-0.2, 0.3, -0.1),
+        ] {
             for _ in 0..3 {
                 sub.insert(p, cast(&walls, &p, 360));
             }
@@ -328,14 +332,22 @@ pub(crate) mod tests {
         // Odometry guess off by (0.13, −0.12) m and −4°.
         let guess = truth.compose(&Pose2::new(-0.13, 0.12, -4f64.to_radians()));
         let view = sub.view().clone();
-        let (c, _) =
-            correlative_match(&view, &scan.hits, &guess, &CorrelativeParams::default(), 0.1)
-                .unwrap();
+        let (c, _) = correlative_match(
+            &view,
+            &scan.hits,
+            &guess,
+            &CorrelativeParams::default(),
+            0.1,
+        )
+        .unwrap();
         assert!((c.x - truth.x).hypot(c.y - truth.y) < res * 1.5, "{c:?}");
         let f = refine(&view, &scan.hits, &c, &c, &RefineParams::default(), 0.1);
         let err = (f.x - truth.x).hypot(f.y - truth.y);
         assert!(err < res, "refined {f:?} vs {truth:?}: {err}");
-        assert!(wrap_angle(f.yaw - truth.yaw).abs() < 0.5f64.to_radians(), "{f:?}");
+        assert!(
+            wrap_angle(f.yaw - truth.yaw).abs() < 0.5f64.to_radians(),
+            "{f:?}"
+        );
         assert!(score(&view, &scan.hits, &f, 0.1) > score(&view, &scan.hits, &guess, 0.1));
     }
 

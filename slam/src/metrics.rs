@@ -24,7 +24,9 @@ pub enum MetricsError {
         line: usize,
         message: String,
     },
-    #[error("no relation has both timestamps in the trajectory (offset {offset} s, tolerance {tolerance} s)")]
+    #[error(
+        "no relation has both timestamps in the trajectory (offset {offset} s, tolerance {tolerance} s)"
+    )]
     NoMatches { offset: f64, tolerance: f64 },
     #[error("fewer than 2 timestamps match between the trajectories (tolerance {tolerance} s)")]
     TooFewPairs { tolerance: f64 },
@@ -68,7 +70,9 @@ pub fn read_relations(path: &Path) -> Result<Vec<Relation>, MetricsError> {
             return Err(err("non-finite value".into()));
         }
         if nums[4].abs() > 1e-9 || nums[5].abs() > 1e-9 || nums[6].abs() > 1e-9 {
-            return Err(err("z, roll and pitch must be 0 for a planar relation".into()));
+            return Err(err(
+                "z, roll and pitch must be 0 for a planar relation".into()
+            ));
         }
         out.push(Relation {
             t1: nums[0],
@@ -182,8 +186,12 @@ pub struct AteReport {
 /// Σ |b_i − T·a_i|².
 pub fn align_se2(a: &[(f64, f64)], b: &[(f64, f64)]) -> Pose2 {
     let n = a.len().min(b.len()).max(1) as f64;
-    let ca = a.iter().fold((0.0, 0.0), |s, p| (s.0 + p.0 / n, s.1 + p.1 / n));
-    let cb = b.iter().fold((0.0, 0.0), |s, p| (s.0 + p.0 / n, s.1 + p.1 / n));
+    let ca = a
+        .iter()
+        .fold((0.0, 0.0), |s, p| (s.0 + p.0 / n, s.1 + p.1 / n));
+    let cb = b
+        .iter()
+        .fold((0.0, 0.0), |s, p| (s.0 + p.0 / n, s.1 + p.1 / n));
     let (mut sxx, mut sxy) = (0.0, 0.0);
     for (p, q) in a.iter().zip(b) {
         let (ax, ay) = (p.0 - ca.0, p.1 - ca.1);
@@ -193,7 +201,11 @@ pub fn align_se2(a: &[(f64, f64)], b: &[(f64, f64)]) -> Pose2 {
     }
     let yaw = sxy.atan2(sxx);
     let (s, c) = yaw.sin_cos();
-    Pose2::new(cb.0 - (c * ca.0 - s * ca.1), cb.1 - (s * ca.0 + c * ca.1), yaw)
+    Pose2::new(
+        cb.0 - (c * ca.0 - s * ca.1),
+        cb.1 - (s * ca.0 + c * ca.1),
+        yaw,
+    )
 }
 
 /// ATE of `estimate` against `reference`, pairs associated by nearest timestamp within `tolerance`.
@@ -306,7 +318,11 @@ mod tests {
         let std = (t.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / 2.0).sqrt();
         assert!((r.abs_trans.mean - mean).abs() < 1e-9, "{:?}", r.abs_trans);
         assert!((r.abs_trans.std - std).abs() < 1e-9);
-        assert!((r.abs_rot_deg.mean - 4.0 / 3.0).abs() < 1e-9, "{:?}", r.abs_rot_deg);
+        assert!(
+            (r.abs_rot_deg.mean - 4.0 / 3.0).abs() < 1e-9,
+            "{:?}",
+            r.abs_rot_deg
+        );
         let sq_mean = t.iter().map(|x| x * x).sum::<f64>() / 3.0;
         assert!((r.sq_trans.mean - sq_mean).abs() < 1e-9);
         assert!((r.sq_rot_deg.mean - 8.0 / 3.0).abs() < 1e-9);
@@ -351,7 +367,10 @@ mod tests {
         assert_eq!(r[0].relative, Pose2::new(-0.05699, -0.12843, -1.68221));
         std::fs::write(&p, "1 2 3 4 5 6 7\n").unwrap();
         let e = read_relations(&p).unwrap_err().to_string();
-        assert!(e.contains("r.relations:1:") && e.contains("expected 8 fields"), "{e}");
+        assert!(
+            e.contains("r.relations:1:") && e.contains("expected 8 fields"),
+            "{e}"
+        );
     }
 
     /// The evaluator anchor of real_data.md §1.4: GMapping's corrected Intel poses score

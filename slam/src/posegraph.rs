@@ -40,7 +40,10 @@ pub struct Edge {
 
 /// Diagonal information from per-axis weights (Cartographer-style: residual = weight · error).
 pub fn diagonal_information(translation_weight: f64, rotation_weight: f64) -> Mat3 {
-    let (t, r) = (translation_weight * translation_weight, rotation_weight * rotation_weight);
+    let (t, r) = (
+        translation_weight * translation_weight,
+        rotation_weight * rotation_weight,
+    );
     [[t, 0.0, 0.0], [0.0, t, 0.0], [0.0, 0.0, r]]
 }
 
@@ -127,7 +130,11 @@ impl PoseGraph {
             [-a[1][0], -a[1][1], dth[1]],
             [0.0, 0.0, -1.0],
         ];
-        let jj = [[a[0][0], a[0][1], 0.0], [a[1][0], a[1][1], 0.0], [0.0, 0.0, 1.0]];
+        let jj = [
+            [a[0][0], a[0][1], 0.0],
+            [a[1][0], a[1][1], 0.0],
+            [0.0, 0.0, 1.0],
+        ];
         (err, ji, jj)
     }
 
@@ -211,7 +218,11 @@ impl PoseGraph {
                 let saved = self.poses.clone();
                 for (k, p) in self.poses.iter_mut().enumerate() {
                     if !self.fixed[k] {
-                        *p = Pose2::new(p.x + dx[k][0], p.y + dx[k][1], wrap_angle(p.yaw + dx[k][2]));
+                        *p = Pose2::new(
+                            p.x + dx[k][0],
+                            p.y + dx[k][1],
+                            wrap_angle(p.yaw + dx[k][2]),
+                        );
                     }
                 }
                 let new_cost = self.cost();
@@ -522,7 +533,10 @@ mod tests {
         let bogus = Edge {
             i: 20,
             j: 0,
-            measurement: truth[20].inverse().compose(&truth[0]).compose(&Pose2::new(3.0, 0.0, 0.0)),
+            measurement: truth[20]
+                .inverse()
+                .compose(&truth[0])
+                .compose(&Pose2::new(3.0, 0.0, 0.0)),
             information: diagonal_information(100.0, 100.0),
             huber: None,
         };
@@ -536,7 +550,12 @@ mod tests {
         });
         robust.optimize(50);
         let dev = |g: &PoseGraph| (g.poses[20].x - truth[20].x).hypot(g.poses[20].y - truth[20].y);
-        assert!(dev(&robust) < 0.5 * dev(&plain), "{} vs {}", dev(&robust), dev(&plain));
+        assert!(
+            dev(&robust) < 0.5 * dev(&plain),
+            "{} vs {}",
+            dev(&robust),
+            dev(&plain)
+        );
     }
 
     #[test]
@@ -562,6 +581,9 @@ mod tests {
         let p = dir.path().join("bad.g2o");
         std::fs::write(&p, "VERTEX_SE2 0 0 0 0\nEDGE_SE2 0 1 0 0\n").unwrap();
         let e = PoseGraph::read_g2o(&p).unwrap_err().to_string();
-        assert!(e.contains("bad.g2o:2:") && e.contains("expected 11 numbers"), "{e}");
+        assert!(
+            e.contains("bad.g2o:2:") && e.contains("expected 11 numbers"),
+            "{e}"
+        );
     }
 }

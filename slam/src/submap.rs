@@ -227,6 +227,11 @@ impl Submap {
             .get_or_insert_with(|| ProbabilityView::from_grid(grid, unknown))
     }
 
+    /// The cached view, if computed since the last insertion.
+    pub fn cached_view(&self) -> Option<&ProbabilityView> {
+        self.view.as_ref()
+    }
+
     /// Mark finished and drop the scan copies (the grid no longer changes).
     pub fn finish(&mut self) {
         self.finished = true;
@@ -271,13 +276,18 @@ mod tests {
         assert_eq!(p.hits.len(), 1);
         assert!((p.hits[0].1 - 3.0).abs() < 1e-9);
         assert_eq!(p.misses, vec![(5.0, 0.0)]);
-        assert_eq!(voxel_filter(&[(0.01, 0.0), (0.02, 0.0), (0.3, 0.0)], 0.1).len(), 2);
+        assert_eq!(
+            voxel_filter(&[(0.01, 0.0), (0.02, 0.0), (0.3, 0.0)], 0.1).len(),
+            2
+        );
     }
 
     #[test]
     fn interpolation_is_exact_on_a_linear_field() {
         let meta = GridMeta::new(4, 4, 1.0, Pose2::default());
-        let prob = (0..16).map(|i| (i % 4) as f32 * 0.1 + (i / 4) as f32 * 0.01).collect();
+        let prob = (0..16)
+            .map(|i| (i % 4) as f32 * 0.1 + (i / 4) as f32 * 0.01)
+            .collect();
         let v = ProbabilityView { meta, prob };
         let (p, dx, dy) = v.interpolate(1.75, 2.25, 0.0);
         assert!((p - (1.25 * 0.1 + 1.75 * 0.01)).abs() < 1e-6);

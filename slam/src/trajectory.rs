@@ -66,11 +66,7 @@ impl Trajectory {
         let mut s = String::from("# timestamp x y z qx qy qz qw\n");
         for (t, p) in self.stamps.iter().zip(&self.poses) {
             let (qz, qw) = ((p.yaw / 2.0).sin(), (p.yaw / 2.0).cos());
-            let _ = writeln!(
-                s,
-                "{t:.6} {:.6} {:.6} 0 0 0 {qz:.9} {qw:.9}",
-                p.x, p.y
-            );
+            let _ = writeln!(s, "{t:.6} {:.6} {:.6} 0 0 0 {qz:.9} {qw:.9}", p.x, p.y);
         }
         s
     }
@@ -102,7 +98,9 @@ impl Trajectory {
                 .unwrap_or("")
         };
         let word = first.split_whitespace().next().unwrap_or("");
-        if is_gzip || word.chars().next().is_some_and(|c| c.is_ascii_uppercase()) && !first.contains(',') {
+        if is_gzip
+            || word.chars().next().is_some_and(|c| c.is_ascii_uppercase()) && !first.contains(',')
+        {
             let log = crate::carmen::read_log(path, &crate::carmen::ReadOptions::default())
                 .map_err(|e| TrajectoryError::Carmen {
                     path: path.to_path_buf(),
@@ -154,7 +152,11 @@ fn parse_text(text: &str, path: &Path) -> Result<Trajectory, TrajectoryError> {
                 let yaw = (2.0 * (qw * qz + qx * qy)).atan2(1.0 - 2.0 * (qy * qy + qz * qz));
                 Pose2::new(nums[1], nums[2], yaw)
             }
-            (true, n) => return Err(err(format!("expected 4 CSV fields timestamp,x,y,yaw, found {n}"))),
+            (true, n) => {
+                return Err(err(format!(
+                    "expected 4 CSV fields timestamp,x,y,yaw, found {n}"
+                )));
+            }
             (false, n) => {
                 return Err(err(format!(
                     "expected 8 TUM fields (timestamp x y z qx qy qz qw), found {n}"
@@ -192,7 +194,10 @@ mod tests {
 
     #[test]
     fn nearest_lookup_respects_tolerance() {
-        let t = Trajectory::new(vec![(1.0, Pose2::default()), (2.0, Pose2::new(1.0, 0.0, 0.0))]);
+        let t = Trajectory::new(vec![
+            (1.0, Pose2::default()),
+            (2.0, Pose2::new(1.0, 0.0, 0.0)),
+        ]);
         assert_eq!(t.at(1.9, 0.2).map(|p| p.0), Some(1));
         assert_eq!(t.at(1.4, 0.2), None);
         assert_eq!(t.at(0.95, 0.1).map(|p| p.0), Some(0));
@@ -204,6 +209,9 @@ mod tests {
         let p = dir.path().join("b.tum");
         std::fs::write(&p, "1 2 3 4 5 6 7 8\n1 2 3\n").unwrap();
         let e = Trajectory::read(&p).unwrap_err().to_string();
-        assert!(e.contains("b.tum:2:") && e.contains("expected 8 TUM fields"), "{e}");
+        assert!(
+            e.contains("b.tum:2:") && e.contains("expected 8 TUM fields"),
+            "{e}"
+        );
     }
 }

@@ -1,0 +1,90 @@
+//! Intel benchmark: map `intel.gfs.log` from seeded noisy odometry and score it on the
+//! Kümmerle relations; prints accuracy and speed next to the published numbers.
+//!
+//! `cargo run --release -p slam --example bench_intel -- [CONFIG] [DATA_DIR] [SEED]`
+use std::path::PathBuf;
+use std::time::Instant;
+
+use slam::metrics::{read_relations, relations_error};
+use slam::{INTEL_GFS_TO_UNIX, Mapper2d, MapperConfig, OdometryNoise, ReadOptions, Trajectory};
+
+fn main() -> Result<(), Box<dyn std::error::Error>> {
+    let args: Vec<String> = std::env::args().collect();
+    let root = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("..");
+    let config = args
+        .get(1)
+        .map(PathBuf::from)
+        .unwrap_or(root.join("configs/slam/carmen.json"));
+    let data = args
+        .get(2)
+        .map(PathBuf::from)
+        .unwrap_or(root.join("../shared/data/real/carmen"));
+    let text = std::fs::read_to_string(&config)?;
+    let mut value: serde_json::Value = serde_json::from_str(&text)?;
+    let mut noise: OdometryNoise = match value
+        .as_object_mut()
+        .and_then(|o| o.remove("odometry_noise"))
+    {
+        Some(v) => serde_json::from_value(v)?,
+        None => OdometryNoise::default(),
+    };
+    if let Some(o) = value.as_object_mut() {
+        o.remove("comment");
+    }
+    if let Some(s) = args.get(3) {
+        noise.seed = s.parse()?;
+    }
+    let cfg: MapperConfig = serde_json::from_value(value)?;
+    let log = slam::read_log(&data.join("intel.gfs.log"), &ReadOptions::default())?;
+    let rels = read_relations(&data.join("intel.relations"))?;
+    let mut scans = log.scans;
+    let truth: Vec<_> = scans.iter().map(|s| s.odom).collect();
+    for (s, o) in scans.iter_mut().zip(noise.perturb(&truth)) {
+        s.odom = o;
+    }
+    let duration = scans.last().map(|s| s.timestamp).unwrap_or(0.0) - scans[0].timestamp;
+    let t0 = Instant::now();
+    let mut mapper = Mapper2d::new(cfg);
+    for s in &scans {
+        mapper.insert(s, s.odom);
+    }
+    let stats = mapper.finish();
+    let secs = t0.elapsed().as_secs_f64();
+    let traj = mapper.trajectory();
+    let r = relations_error(&rels, &traj, INTEL_GFS_TO_UNIX, 0.006)?;
+    let odom = Trajectory::new(scans.iter().map(|s| (s.timestamp, s.odom)).collect());
+    let o = relations_error(&rels, &odom, INTEL_GFS_TO_UNIX, 0.006)?;
+    let gfs = Trajectory::new(
+        scans
+            .iter()
+            .zip(&truth)
+            .map(|(s, p)| (s.timestamp, *p))
+            .collect(),
+    );
+    let g = relations_error(&rels, &gfs, INTEL_GFS_TO_UNIX, 0.006)?;
+    eprintln!("{stats:?}");
+    println!(
+        "| Intel, {} of {} relations (seed {}) | abs trans (m) | abs rot (°) |",
+        r.matched, r.total, noise.seed
+    );
+    println!("|---|---|---|");
+    println!(
+        "| noisy odometry (input) | {:.4} | {:.3} |",
+        o.abs_trans, o.abs_rot_deg
+    );
+    println!(
+        "| ganslam mapper | {:.4} | {:.3} |",
+        r.abs_trans, r.abs_rot_deg
+    );
+    println!(
+        "| GMapping-corrected log poses | {:.4} | {:.3} |",
+        g.abs_trans, g.abs_rot_deg
+    );
+    println!("| Graph Mapping (Kümmerle 2009) | 0.031 ± 0.026 | 1.3 ± 4.7 |");
+    println!("| Cartographer (Hess 2016) | 0.0229 ± 0.0239 | 0.453 ± 1.335 |");
+    println!(
+        "| speed | {secs:.2} s for {duration:.0} s of log = {:.0}× real time (1 thread) | Cartographer 15× |",
+        duration / secs
+    );
+    Ok(())
+}

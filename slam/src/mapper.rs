@@ -1,0 +1,548 @@
+//! The 2-D mapper (Cartographer's design, compact): motion filter → scan-to-submap matching
+//! (correlative search + grid refinement, odometry increments as the guess) → two active
+//! submaps → loop closure by branch and bound against finished submaps → sparse pose graph
+//! (submap and node poses; intra-submap, consecutive-node and Huber-robust loop edges) → the
+//! map re-rendered from optimised poses.
+use std::path::Path;
+
+use ogm::{LogOddsGrid, LogOddsParams, Pose2, Thresholds, wrap_angle};
+use rand::{Rng, SeedableRng};
+use serde::{Deserialize, Serialize};
+
+use crate::bnb::{BnbParams, PrecomputedGrids, match_bnb};
+use crate::matcher::{CorrelativeParams, RefineParams, correlative_match, refine};
+use crate::posegraph::{Edge, PoseGraph, diagonal_information};
+use crate::submap::{ScanPoints, Submap, insert_points, meta_covering, voxel_filter};
+use crate::{LaserScan, Trajectory};
+
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct MotionFilter {
+    pub max_time_seconds: f64,
+    pub max_distance_meters: f64,
+    pub max_angle_radians: f64,
+}
+
+impl Default for MotionFilter {
+    fn default() -> Self {
+        MotionFilter {
+            max_time_seconds: 5.0,
+            max_distance_meters: 0.2,
+            max_angle_radians: 1f64.to_radians(),
+        }
+    }
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct LoopClosure {
+    pub enabled: bool,
+    pub min_score: f64,
+    /// Only node–submap pairs closer than this (metres, current global estimate) are searched.
+    pub max_constraint_distance: f64,
+    /// Fraction of eligible node–submap pairs searched (seeded).
+    pub sampling_ratio: f64,
+    pub search: BnbParams,
+    pub refine: RefineParams,
+    pub translation_weight: f64,
+    pub rotation_weight: f64,
+    pub huber_scale: f64,
+}
+
+impl Default for LoopClosure {
+    fn default() -> Self {
+        LoopClosure {
+            enabled: true,
+            min_score: 0.55,
+            max_constraint_distance: 15.0,
+            sampling_ratio: 0.3,
+            search: BnbParams::default(),
+            refine: RefineParams {
+                occupied_space_weight: 20.0,
+                translation_weight: 10.0,
+                rotation_weight: 1.0,
+                max_iterations: 10,
+            },
+            translation_weight: 1.1e4,
+            rotation_weight: 1e5,
+            huber_scale: 10.0,
+        }
+    }
+}
+
+/// Every knob of the mapper; defaults are Cartographer 2-D's where it has one (see docs/slam.md).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct MapperConfig {
+    pub resolution: f64,
+    pub min_range: f64,
+    /// Returns beyond this are treated as "no return".
+    pub max_range: f64,
+    /// No-return beams clear free space up to this length (Cartographer's
+    /// `missing_data_ray_length`); 0 disables.
+    pub max_free_ray: f64,
+    /// Voxel size of the points used for matching (the grid gets every return).
+    pub voxel_filter_size: f64,
+    pub hit_probability: f64,
+    pub miss_probability: f64,
+    pub min_probability: f64,
+    pub max_probability: f64,
+    pub motion_filter: MotionFilter,
+    /// Scans per submap before the next one starts (each submap ends with twice this many).
+    pub num_range_data: usize,
+    pub use_correlative_matching: bool,
+    pub correlative: CorrelativeParams,
+    pub refine: RefineParams,
+    pub loop_closure: LoopClosure,
+    pub optimize_every_n_nodes: usize,
+    pub intra_translation_weight: f64,
+    pub intra_rotation_weight: f64,
+    pub local_translation_weight: f64,
+    pub local_rotation_weight: f64,
+    pub optimization_iterations: usize,
+    pub final_optimization_iterations: usize,
+    /// Trinary export thresholds.
+    pub occupied_threshold: f64,
+    pub free_threshold: f64,
+    pub seed: u64,
+}
+
+impl Default for MapperConfig {
+    fn default() -> Self {
+        MapperConfig {
+            resolution: 0.05,
+            min_range: 0.0,
+            max_range: 30.0,
+            max_free_ray: 5.0,
+            voxel_filter_size: 0.025,
+            hit_probability: 0.55,
+            miss_probability: 0.49,
+            min_probability: 0.1,
+            max_probability: 0.9,
+            motion_filter: MotionFilter::default(),
+            num_range_data: 90,
+            use_correlative_matching: true,
+            correlative: CorrelativeParams::default(),
+            refine: RefineParams::default(),
+            loop_closure: LoopClosure::default(),
+            optimize_every_n_nodes: 90,
+            intra_translation_weight: 5e2,
+            intra_rotation_weight: 1.6e3,
+            local_translation_weight: 1e5,
+            local_rotation_weight: 1e5,
+            optimization_iterations: 10,
+            final_optimization_iterations: 50,
+            occupied_threshold: 0.65,
+            free_threshold: 0.196,
+            seed: 0,
+        }
+    }
+}
+
+#[derive(Debug, thiserror::Error)]
+pub enum ConfigError {
+    #[error("{path}: cannot read: {source}")]
+    Io {
+        path: std::path::PathBuf,
+        source: std::io::Error,
+    },
+    #[error("{path}: {message}")]
+    Parse {
+        path: std::path::PathBuf,
+        message: String,
+    },
+}
+
+impl MapperConfig {
+    /// Read a JSON config; missing keys keep their defaults, unknown keys are an error.
+    pub fn load(path: &Path) -> Result<MapperConfig, ConfigError> {
+        let text = std::fs::read_to_string(path).map_err(|source| ConfigError::Io {
+            path: path.to_path_buf(),
+            source,
+        })?;
+        let cfg: MapperConfig = serde_json::from_str(&text).map_err(|e| ConfigError::Parse {
+            path: path.to_path_buf(),
+            message: e.to_string(),
+        })?;
+        cfg.validate().map_err(|message| ConfigError::Parse {
+            path: path.to_path_buf(),
+            message,
+        })?;
+        Ok(cfg)
+    }
+
+    pub fn validate(&self) -> Result<(), String> {
+        let bad = |k: &str, want: &str| Err(format!("key {k}: expected {want}"));
+        if !(self.resolution > 0.0 && self.resolution < 10.0) {
+            return bad("resolution", "a cell size in metres, 0 < r < 10");
+        }
+        if !(self.hit_probability > 0.5 && self.hit_probability < 1.0) {
+            return bad("hit_probability", "0.5 < p < 1");
+        }
+        if !(self.miss_probability > 0.0 && self.miss_probability < 0.5) {
+            return bad("miss_probability", "0 < p < 0.5");
+        }
+        if !(self.min_probability > 0.0
+            && self.min_probability < self.max_probability
+            && self.max_probability < 1.0)
+        {
+            return bad("min_probability/max_probability", "0 < min < max < 1");
+        }
+        if self.num_range_data == 0 {
+            return bad("num_range_data", "at least 1");
+        }
+        if !(self.max_range > self.min_range) {
+            return bad("max_range", "greater than min_range");
+        }
+        Ok(())
+    }
+
+    fn logodds(&self) -> LogOddsParams {
+        LogOddsParams {
+            p_hit: self.hit_probability,
+            p_miss: self.miss_probability,
+            p_min: self.min_probability,
+            p_max: self.max_probability,
+        }
+    }
+
+    pub fn thresholds(&self) -> Thresholds {
+        Thresholds {
+            occupied: self.occupied_threshold,
+            free: self.free_threshold,
+        }
+    }
+}
+
+/// One accepted scan.
+#[derive(Clone, Debug)]
+pub struct Node {
+    pub timestamp: f64,
+    pub odom: Pose2,
+    /// Pose in the local-SLAM frame.
+    pub local: Pose2,
+    /// Optimised pose in the map frame.
+    pub global: Pose2,
+    pub points: ScanPoints,
+    matching: Vec<(f64, f64)>,
+    submaps: Vec<usize>,
+}
+
+struct SubmapEntry {
+    submap: Submap,
+    global: Pose2,
+    grids: Option<PrecomputedGrids>,
+    nodes: Vec<usize>,
+}
+
+/// Counters for reports.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
+pub struct MapperStats {
+    pub scans_seen: usize,
+    pub nodes: usize,
+    pub submaps: usize,
+    pub loop_searches: usize,
+    pub loop_constraints: usize,
+    pub optimizations: usize,
+}
+
+pub struct Mapper2d {
+    cfg: MapperConfig,
+    nodes: Vec<Node>,
+    submaps: Vec<SubmapEntry>,
+    active: Vec<usize>,
+    /// (submap, node, submap_from_node, is_loop)
+    constraints: Vec<(usize, usize, Pose2, bool)>,
+    global_from_local: Pose2,
+    rng: rand_chacha::ChaCha8Rng,
+    stats: MapperStats,
+    last_optimized_at: usize,
+}
+
+impl Mapper2d {
+    pub fn new(cfg: MapperConfig) -> Mapper2d {
+        let rng = rand_chacha::ChaCha8Rng::seed_from_u64(cfg.seed);
+        Mapper2d {
+            cfg,
+            nodes: Vec::new(),
+            submaps: Vec::new(),
+            active: Vec::new(),
+            constraints: Vec::new(),
+            global_from_local: Pose2::default(),
+            rng,
+            stats: MapperStats::default(),
+            last_optimized_at: 0,
+        }
+    }
+
+    pub fn config(&self) -> &MapperConfig {
+        &self.cfg
+    }
+
+    pub fn stats(&self) -> MapperStats {
+        self.stats
+    }
+
+    pub fn nodes(&self) -> &[Node] {
+        &self.nodes
+    }
+
+    /// Feed one scan with its odometry guess (`world_from_sensor` in any consistent frame).
+    /// Returns the scan's optimised map pose, or `None` when the motion filter dropped it.
+    pub fn insert(&mut self, scan: &LaserScan, odom: Pose2) -> Option<Pose2> {
+        self.stats.scans_seen += 1;
+        let cfg = self.cfg.clone();
+        if let Some(last) = self.nodes.last() {
+            let d = last.odom.inverse().compose(&odom);
+            let mf = &cfg.motion_filter;
+            if scan.timestamp - last.timestamp <= mf.max_time_seconds
+                && d.x.hypot(d.y) <= mf.max_distance_meters
+                && d.yaw.abs() <= mf.max_angle_radians
+            {
+                return None;
+            }
+        }
+        let points = ScanPoints::from_scan(scan, cfg.min_range, cfg.max_range, cfg.max_free_ray);
+        let matching = voxel_filter(&points.hits, cfg.voxel_filter_size);
+        let predicted = match self.nodes.last() {
+            Some(last) => last.local.compose(&last.odom.inverse().compose(&odom)),
+            None => odom,
+        };
+        let mut local = predicted;
+        if let Some(&sid) = self.active.first() {
+            let view = self.submaps[sid].submap.view();
+            let outside = cfg.min_probability as f32;
+            let start = if cfg.use_correlative_matching {
+                correlative_match(view, &matching, &predicted, &cfg.correlative, outside)
+                    .map(|r| r.0)
+                    .unwrap_or(predicted)
+            } else {
+                predicted
+            };
+            local = refine(view, &matching, &start, &start, &cfg.refine, outside);
+        }
+        // Submap bookkeeping: a new submap every num_range_data scans, two active at a time.
+        let need_new = match self.active.last() {
+            None => true,
+            Some(&s) => self.submaps[s].submap.num_scans() >= cfg.num_range_data,
+        };
+        if need_new {
+            let submap = Submap::new(
+                local,
+                cfg.resolution,
+                cfg.logodds(),
+                cfg.max_free_ray.max(2.0) + 1.0,
+                cfg.min_probability as f32,
+            );
+            self.submaps.push(SubmapEntry {
+                submap,
+                global: self.global_from_local.compose(&local),
+                grids: None,
+                nodes: Vec::new(),
+            });
+            self.active.push(self.submaps.len() - 1);
+            self.stats.submaps += 1;
+        }
+        let id = self.nodes.len();
+        for &s in &self.active {
+            let e = &mut self.submaps[s];
+            e.submap.insert(local, points.clone());
+            e.nodes.push(id);
+            let rel = e.submap.local_pose.inverse().compose(&local);
+            self.constraints.push((s, id, rel, false));
+        }
+        let global = self.global_from_local.compose(&local);
+        self.nodes.push(Node {
+            timestamp: scan.timestamp,
+            odom,
+            local,
+            global,
+            points,
+            matching,
+            submaps: self.active.clone(),
+        });
+        self.stats.nodes += 1;
+        // Finish the oldest submap once it holds 2·num_range_data scans.
+        let mut finished = None;
+        if let Some(&s) = self.active.first()
+            && self.submaps[s].submap.num_scans() >= 2 * cfg.num_range_data
+        {
+            self.finish_submap(s);
+            self.active.remove(0);
+            finished = Some(s);
+        }
+        if cfg.loop_closure.enabled {
+            let candidates: Vec<usize> = self
+                .submaps
+                .iter()
+                .enumerate()
+                .filter(|(s, e)| e.grids.is_some() && !self.nodes[id].submaps.contains(s))
+                .map(|(s, _)| s)
+                .collect();
+            for s in candidates {
+                self.try_loop(id, s, cfg.loop_closure.sampling_ratio);
+            }
+            if let Some(s) = finished {
+                for n in 0..id {
+                    if !self.nodes[n].submaps.contains(&s) {
+                        self.try_loop(n, s, cfg.loop_closure.sampling_ratio);
+                    }
+                }
+            }
+        }
+        if cfg.optimize_every_n_nodes > 0
+            && self.nodes.len() - self.last_optimized_at >= cfg.optimize_every_n_nodes
+        {
+            self.optimize(cfg.optimization_iterations);
+        }
+        self.nodes.last().map(|n| n.global)
+    }
+
+    fn finish_submap(&mut self, s: usize) {
+        let depth = self.cfg.loop_closure.search.branch_and_bound_depth;
+        let e = &mut self.submaps[s];
+        e.grids = Some(PrecomputedGrids::new(e.submap.view(), depth));
+        e.submap.finish();
+    }
+
+    /// Search node `n` in finished submap `s`; adds a loop constraint on success.
+    fn try_loop(&mut self, n: usize, s: usize, ratio: f64) -> bool {
+        let lc = self.cfg.loop_closure;
+        let entry = &self.submaps[s];
+        let node = &self.nodes[n];
+        let dist = (entry.global.x - node.global.x).hypot(entry.global.y - node.global.y);
+        if dist > lc.max_constraint_distance {
+            return false;
+        }
+        if ratio < 1.0 && self.rng.random::<f64>() >= ratio {
+            return false;
+        }
+        let Some(grids) = &entry.grids else {
+            return false;
+        };
+        self.stats.loop_searches += 1;
+        // The node in the submap's local frame, from the current global estimates.
+        let guess = entry
+            .submap
+            .local_pose
+            .compose(&entry.global.inverse().compose(&node.global));
+        let Some((found, _)) = match_bnb(grids, &node.matching, &guess, &lc.search, lc.min_score)
+        else {
+            return false;
+        };
+        let Some(view) = self.submaps[s].submap.cached_view() else {
+            return false;
+        };
+        let refined = refine(
+            view,
+            &node.matching,
+            &found,
+            &found,
+            &lc.refine,
+            self.cfg.min_probability as f32,
+        );
+        let rel = self.submaps[s]
+            .submap
+            .local_pose
+            .inverse()
+            .compose(&refined);
+        self.constraints.push((s, n, rel, true));
+        self.stats.loop_constraints += 1;
+        true
+    }
+
+    /// Optimise the pose graph and update every node and submap pose.
+    pub fn optimize(&mut self, iterations: usize) {
+        self.last_optimized_at = self.nodes.len();
+        if self.nodes.is_empty() {
+            return;
+        }
+        self.stats.optimizations += 1;
+        let cfg = &self.cfg;
+        let nn = self.nodes.len();
+        let mut g = PoseGraph::default();
+        for n in &self.nodes {
+            g.add_node(n.global, false);
+        }
+        for (k, e) in self.submaps.iter().enumerate() {
+            g.add_node(e.global, k == 0);
+        }
+        let intra = diagonal_information(cfg.intra_translation_weight, cfg.intra_rotation_weight);
+        let lc = &cfg.loop_closure;
+        let lo = diagonal_information(lc.translation_weight, lc.rotation_weight);
+        for &(s, n, rel, is_loop) in &self.constraints {
+            g.add_edge(Edge {
+                i: nn + s,
+                j: n,
+                measurement: rel,
+                information: if is_loop { lo } else { intra },
+                huber: is_loop.then_some(lc.huber_scale),
+            });
+        }
+        let local = diagonal_information(cfg.local_translation_weight, cfg.local_rotation_weight);
+        for k in 1..nn {
+            g.add_edge(Edge {
+                i: k - 1,
+                j: k,
+                measurement: self.nodes[k - 1]
+                    .local
+                    .inverse()
+                    .compose(&self.nodes[k].local),
+                information: local,
+                huber: None,
+            });
+        }
+        g.optimize(iterations);
+        for (n, p) in self.nodes.iter_mut().zip(&g.poses) {
+            n.global = *p;
+        }
+        for (e, p) in self.submaps.iter_mut().zip(&g.poses[nn..]) {
+            e.global = *p;
+        }
+        // New scans continue from the newest node's corrected pose.
+        if let Some(last) = self.nodes.last() {
+            self.global_from_local = last.global.compose(&last.local.inverse());
+        }
+    }
+
+    /// Final optimisation; the mapper can still render afterwards.
+    pub fn finish(&mut self) -> MapperStats {
+        self.optimize(self.cfg.final_optimization_iterations);
+        self.stats
+    }
+
+    /// Node poses in the map frame.
+    pub fn trajectory(&self) -> Trajectory {
+        Trajectory::new(self.nodes.iter().map(|n| (n.timestamp, n.global)).collect())
+    }
+
+    /// Render all scans at their current map poses into one log-odds grid (RTAB-Map's
+    /// "full update": the map follows every loop closure).
+    pub fn render(&self) -> LogOddsGrid {
+        let mut lo = (f64::INFINITY, f64::INFINITY);
+        let mut hi = (f64::NEG_INFINITY, f64::NEG_INFINITY);
+        for n in &self.nodes {
+            let (a, b) = n.points.bounds(&n.global);
+            lo = (lo.0.min(a.0), lo.1.min(a.1));
+            hi = (hi.0.max(b.0), hi.1.max(b.1));
+        }
+        if !lo.0.is_finite() {
+            lo = (0.0, 0.0);
+            hi = (0.0, 0.0);
+        }
+        let meta = meta_covering(lo, hi, 1.0, self.cfg.resolution);
+        let mut grid = LogOddsGrid::new(meta, self.cfg.logodds());
+        for n in &self.nodes {
+            insert_points(&mut grid, &n.global, &n.points);
+        }
+        grid
+    }
+
+    /// Relative heading change between consecutive nodes, for diagnostics.
+    pub fn max_step_rotation(&self) -> f64 {
+        self.nodes
+            .windows(2)
+            .map(|w| wrap_angle(w[1].global.yaw - w[0].global.yaw).abs())
+            .fold(0.0, f64::max)
+    }
+}

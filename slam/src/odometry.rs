@@ -1,0 +1,108 @@
+//! Odometry noise (Thrun, Burgard, Fox, *Probabilistic Robotics*, `sample_motion_model_odometry`,
+//! table 5.6): each relative motion is split into (δrot1, δtrans, δrot2) and perturbed with
+//! zero-mean Gaussians of variance
+//! `σ²_rot1 = α1·δrot1² + α2·δtrans²`, `σ²_trans = α3·δtrans² + α4·(δrot1² + δrot2²)`,
+//! `σ²_rot2 = α1·δrot2² + α2·δtrans²`. Used to turn a log's *corrected* poses (Intel gfs) into a
+//! drifting odometry the mapper must correct. Seeded: the same seed gives the same odometry.
+use ogm::{Pose2, wrap_angle};
+use rand::SeedableRng;
+use rand_distr::{Distribution, Normal};
+use serde::{Deserialize, Serialize};
+
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct OdometryNoise {
+    /// rad²/rad² — rotation noise from rotation (0.0025 → 5 % std).
+    pub alpha1: f64,
+    /// rad²/m² — rotation noise from translation (0.0004 → 0.02 rad ≈ 1.15° per metre).
+    pub alpha2: f64,
+    /// m²/m² — translation noise from translation (0.0025 → 5 % std).
+    pub alpha3: f64,
+    /// m²/rad² — translation noise from rotation (0.0001 → 1 cm per radian).
+    pub alpha4: f64,
+    pub seed: u64,
+}
+
+impl Default for OdometryNoise {
+    fn default() -> Self {
+        OdometryNoise {
+            alpha1: 0.0025,
+            alpha2: 0.0004,
+            alpha3: 0.0025,
+            alpha4: 0.0001,
+            seed: 7,
+        }
+    }
+}
+
+impl OdometryNoise {
+    /// Noisy odometry poses for a sequence of true poses; starts at the first true pose.
+    pub fn perturb(&self, truth: &[Pose2]) -> Vec<Pose2> {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(self.seed);
+        let mut out = Vec::with_capacity(truth.len());
+        let Some(&first) = truth.first() else {
+            return out;
+        };
+        out.push(first);
+        let mut gauss = |var: f64| -> f64 {
+            Normal::new(0.0, var.max(0.0).sqrt())
+                .map(|n| n.sample(&mut rng))
+                .unwrap_or(0.0)
+        };
+        for w in truth.windows(2) {
+            let (a, b) = (w[0], w[1]);
+            let (dx, dy) = (b.x - a.x, b.y - a.y);
+            let trans = dx.hypot(dy);
+            let rot1 = if trans < 1e-6 {
+                0.0
+            } else {
+                wrap_angle(dy.atan2(dx) - a.yaw)
+            };
+            let rot2 = wrap_angle(b.yaw - a.yaw - rot1);
+            let r1 = rot1 - gauss(self.alpha1 * rot1 * rot1 + self.alpha2 * trans * trans);
+            let t = trans
+                - gauss(self.alpha3 * trans * trans + self.alpha4 * (rot1 * rot1 + rot2 * rot2));
+            let r2 = rot2 - gauss(self.alpha1 * rot2 * rot2 + self.alpha2 * trans * trans);
+            let prev = *out.last().unwrap_or(&first);
+            let yaw1 = prev.yaw + r1;
+            out.push(Pose2::new(
+                prev.x + t * yaw1.cos(),
+                prev.y + t * yaw1.sin(),
+                wrap_angle(yaw1 + r2),
+            ));
+        }
+        out
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn zero_noise_reproduces_and_noise_is_seeded() {
+        let truth: Vec<Pose2> = (0..50)
+            .map(|k| Pose2::new(k as f64 * 0.5, (k as f64 * 0.3).sin(), k as f64 * 0.05))
+            .collect();
+        let zero = OdometryNoise {
+            alpha1: 0.0,
+            alpha2: 0.0,
+            alpha3: 0.0,
+            alpha4: 0.0,
+            seed: 1,
+        };
+        for (a, b) in zero.perturb(&truth).iter().zip(&truth) {
+            assert!((a.x - b.x).abs() < 1e-9 && (a.y - b.y).abs() < 1e-9);
+            assert!(wrap_angle(a.yaw - b.yaw).abs() < 1e-9);
+        }
+        let n = OdometryNoise::default();
+        let (p, q) = (n.perturb(&truth), n.perturb(&truth));
+        assert_eq!(p, q);
+        let end = p.last().unwrap();
+        let t = truth.last().unwrap();
+        let drift = (end.x - t.x).hypot(end.y - t.y);
+        assert!(drift > 0.05 && drift < 5.0, "drift {drift}");
+        let other = OdometryNoise { seed: 8, ..n }.perturb(&truth);
+        assert_ne!(other, p);
+    }
+}
