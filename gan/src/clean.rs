@@ -85,7 +85,7 @@ pub fn grid_to_image(grid: &TrinaryGrid) -> Vec<f32> {
 /// Tensor values (top row first) → grid with `like`'s metadata, rounded to trinary.
 pub fn image_to_grid(data: &[f32], like: &TrinaryGrid) -> TrinaryGrid {
     let (w, h) = (like.width(), like.height());
-    let mut out = Grid::new(like.meta().clone(), Cell::Unknown);
+    let mut out = Grid::new(*like.meta(), Cell::Unknown);
     for r in 0..h {
         for x in 0..w {
             out.set(x, h - 1 - r, Cell::from_tensor(data[r * w + x]));
