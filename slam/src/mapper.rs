@@ -546,3 +546,126 @@ impl Mapper2d {
             .fold(0.0, f64::max)
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::matcher::tests::cast;
+
+    /// A square ring corridor: outer 16 m × 16 m, inner block 10 m × 10 m, plus a few
+    /// obstacles so places are distinguishable.
+    fn ring() -> Vec<((f64, f64), (f64, f64))> {
+        let mut w = Vec::new();
+        let sq = |c: f64| {
+            vec![
+                ((-c, -c), (c, -c)),
+                ((c, -c), (c, c)),
+                ((c, c), (-c, c)),
+                ((-c, c), (-c, -c)),
+            ]
+        };
+        w.extend(sq(8.0));
+        w.extend(sq(5.0));
+        w.push(((6.0, -8.0), (6.0, -7.0)));
+        w.push(((-8.0, 2.0), (-7.2, 2.0)));
+        w.push(((1.0, 8.0), (1.0, 7.0)));
+        w.push(((7.0, 3.0), (8.0, 4.0)));
+        w
+    }
+
+    fn scan_at(walls: &[((f64, f64), (f64, f64))], truth: &Pose2, t: f64) -> LaserScan {
+        let pts = cast(walls, truth, 360);
+        let mut ranges = vec![81.83f32; 360];
+        for (x, y) in pts.hits {
+            let a = y.atan2(x);
+            let i = (((a + std::f64::consts::PI) / std::f64::consts::TAU * 360.0).round() as usize) % 360;
+            ranges[i] = x.hypot(y) as f32;
+        }
+        LaserScan {
+            ranges,
+            angle_min: -std::f64::consts::PI,
+            angle_increment: std::f64::consts::TAU / 360.0,
+            range_max: 81.83,
+            timestamp: t,
+            odom: Pose2::default(),
+        }
+    }
+
+    /// Drive the ring once and a bit: ground truth every 0.5 m, heading along the corridor.
+    fn ring_path() -> Vec<Pose2> {
+        let mut v = Vec::new();
+        let corners = [(-6.5, -6.5), (6.5, -6.5), (6.5, 6.5), (-6.5, 6.5), (-6.5, -6.5), (6.5, -6.5)];
+        for w in corners.windows(2) {
+            let (a, b) = (w[0], w[1]);
+            let yaw = (b.1 - a.1).atan2(b.0 - a.0);
+            let n = 26;
+            for k in 0..n {
+                let t = k as f64 / n as f64;
+                v.push(Pose2::new(a.0 + t * (b.0 - a.0), a.1 + t * (b.1 - a.1), yaw));
+            }
+        }
+        v.truncate(26 * 4 + 10);
+        v
+    }
+
+    fn run(loop_closure: bool) -> f64 {
+        let walls = ring();
+        let truth = ring_path();
+        // Injected drift: every step's odometry turns 0.6° too far and overshoots 2 %.
+        let mut odom = vec![truth[0]];
+        for w in truth.windows(2) {
+            let d = w[0].inverse().compose(&w[1]);
+            let bad = Pose2::new(d.x * 1.02, d.y * 1.02, d.yaw + 0.6f64.to_radians());
+            let last = *odom.last().unwrap();
+            odom.push(last.compose(&bad));
+        }
+        let mut cfg = MapperConfig {
+            num_range_data: 10,
+            use_correlative_matching: false,
+            optimize_every_n_nodes: 20,
+            max_range: 12.0,
+            ..MapperConfig::default()
+        };
+        // Local SLAM keeps the odometry (refinement off), so only the back end can fix it.
+        cfg.refine.max_iterations = 0;
+        cfg.loop_closure.enabled = loop_closure;
+        cfg.loop_closure.sampling_ratio = 1.0;
+        cfg.loop_closure.search.linear_search_window = 3.0;
+        cfg.loop_closure.search.angular_search_window = 25f64.to_radians();
+        let mut m = Mapper2d::new(cfg);
+        for (k, (t, o)) in truth.iter().zip(&odom).enumerate() {
+            let s = scan_at(&walls, t, k as f64);
+            m.insert(&s, *o);
+        }
+        let stats = m.finish();
+        if loop_closure {
+            assert!(stats.loop_constraints > 5, "{stats:?}");
+        }
+        // End-point error relative to the start (the frame is anchored at the first scan).
+        let traj = m.trajectory();
+        let gt = Trajectory::new(truth.iter().enumerate().map(|(k, p)| (k as f64, *p)).collect());
+        crate::metrics::ate(&traj, &gt, 1e-6).map(|a| a.rmse).unwrap_or(f64::INFINITY)
+    }
+
+    #[test]
+    fn loop_closure_removes_injected_drift() {
+        let drifted = run(false);
+        let closed = run(true);
+        assert!(drifted > 0.5, "odometry-only ATE {drifted}");
+        assert!(closed < 0.15 && closed < 0.2 * drifted, "ATE {closed} vs {drifted} without loop closure");
+    }
+
+    #[test]
+    fn config_rejects_unknown_and_bad_keys() {
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("c.json");
+        std::fs::write(&p, r#"{"resolution": 0.05, "num_range_dta": 3}"#).unwrap();
+        let e = MapperConfig::load(&p).unwrap_err().to_string();
+        assert!(e.contains("c.json") && e.contains("num_range_dta"), "{e}");
+        std::fs::write(&p, r#"{"hit_probability": 0.4}"#).unwrap();
+        let e = MapperConfig::load(&p).unwrap_err().to_string();
+        assert!(e.contains("hit_probability"), "{e}");
+        std::fs::write(&p, r#"{"num_range_data": 12}"#).unwrap();
+        assert_eq!(MapperConfig::load(&p).unwrap().num_range_data, 12);
+    }
+}

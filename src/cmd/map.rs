@@ -1,0 +1,292 @@
+//! `ganslam map LOG --config configs/slam/carmen.json --out MAPDIR [--model GENERATOR]`: run the
+//! 2-D mapper over a CARMEN log and write the raw map (map_server PGM+YAML), a PNG with the
+//! trajectory, the trajectory as CSV and TUM, and with `--model` the GAN-cleaned map (cleaned on
+//! a background thread every `--clean-every` nodes, and once at the end).
+//! With `--relations` it also scores the trajectory and prints the accuracy/speed table.
+use std::path::{Path, PathBuf};
+use std::sync::mpsc;
+use std::time::Instant;
+
+use anyhow::Context;
+use ogm::TrinaryGrid;
+use ogm::io::{Overlay, SaveOptions, save_map, write_atomic, write_png_preview};
+use slam::metrics::{read_relations, relations_error};
+use slam::{Mapper2d, MapperConfig, OdometryNoise, ReadOptions};
+
+use crate::progress;
+
+#[derive(clap::Args)]
+pub struct Args {
+    /// CARMEN log (.log/.clf, plain or gzip).
+    log: PathBuf,
+    /// Mapper config (JSON; missing keys take defaults).
+    #[arg(long, default_value = "configs/slam/carmen.json")]
+    config: PathBuf,
+    /// Output folder.
+    #[arg(long)]
+    out: PathBuf,
+    /// GAN generator (burnpack with its .json) for the cleaned map.
+    #[arg(long)]
+    model: Option<PathBuf>,
+    /// Clean the current map in the background every N nodes (0: only at the end).
+    #[arg(long, default_value_t = 100)]
+    clean_every: usize,
+    /// The log's poses are corrected (e.g. intel.gfs.log): replace the odometry by the corrected
+    /// motion perturbed with the seeded α1..α4 noise model of the config's `odometry_noise`.
+    #[arg(long)]
+    add_odometry_noise: bool,
+    /// Seed of the odometry noise (overrides the config).
+    #[arg(long)]
+    noise_seed: Option<u64>,
+    /// Use only the first N scans.
+    #[arg(long)]
+    limit: Option<usize>,
+    /// Kümmerle relations file to score the result on (prints the benchmark table).
+    #[arg(long)]
+    relations: Option<PathBuf>,
+    /// Seconds added to log timestamps to reach the relations' clock (Intel gfs: 976052857.337).
+    #[arg(long, default_value_t = 0.0)]
+    time_offset: f64,
+    /// Timestamp matching tolerance (s).
+    #[arg(long, default_value_t = 0.006)]
+    tolerance: f64,
+}
+
+/// The mapper config plus an optional `odometry_noise` block (and a free `comment`).
+fn load_config(path: &Path) -> anyhow::Result<(MapperConfig, OdometryNoise)> {
+    let text = std::fs::read_to_string(path)
+        .with_context(|| format!("cannot read config {}", path.display()))?;
+    let mut value: serde_json::Value = serde_json::from_str(&text)
+        .with_context(|| format!("{}: not valid JSON", path.display()))?;
+    let noise = match value
+        .as_object_mut()
+        .and_then(|o| o.remove("odometry_noise"))
+    {
+        Some(v) => serde_json::from_value(v)
+            .with_context(|| format!("{}: key odometry_noise", path.display()))?,
+        None => OdometryNoise::default(),
+    };
+    if let Some(o) = value.as_object_mut() {
+        o.remove("comment");
+    }
+    let cfg: MapperConfig = serde_json::from_value(value)
+        .with_context(|| format!("{}: not a mapper config", path.display()))?;
+    cfg.validate()
+        .map_err(|m| anyhow::anyhow!("{}: {m}", path.display()))?;
+    Ok((cfg, noise))
+}
+
+fn trinary(mapper: &Mapper2d) -> TrinaryGrid {
+    mapper.render().to_trinary(&mapper.config().thresholds())
+}
+
+pub fn run(args: Args) -> anyhow::Result<()> {
+    if args.log.is_dir() {
+        return map_clouds(&args);
+    }
+    let (cfg, mut noise) = load_config(&args.config)?;
+    if let Some(s) = args.noise_seed {
+        noise.seed = s;
+    }
+    let log = slam::read_log(&args.log, &ReadOptions::default())?;
+    let mut scans = log.scans;
+    if let Some(n) = args.limit {
+        scans.truncate(n);
+    }
+    anyhow::ensure!(!scans.is_empty(), "{}: no laser scans", args.log.display());
+    if args.add_odometry_noise {
+        let truth: Vec<_> = scans.iter().map(|s| s.odom).collect();
+        for (s, o) in scans.iter_mut().zip(noise.perturb(&truth)) {
+            s.odom = o;
+        }
+    }
+    std::fs::create_dir_all(&args.out)
+        .with_context(|| format!("cannot create {}", args.out.display()))?;
+
+    // The cleaner lives on its own thread (it loads the model there); the hot path only
+    // `try_send`s a snapshot, dropping it when the cleaner is still busy.
+    let cleaner = args
+        .model
+        .as_ref()
+        .map(|m| spawn_cleaner(m.clone(), args.out.clone()));
+
+    let duration = scans.last().map(|s| s.timestamp).unwrap_or(0.0) - scans[0].timestamp;
+    let pb = progress::bar(scans.len() as u64, "scans");
+    let t0 = Instant::now();
+    let mut mapper = Mapper2d::new(cfg.clone());
+    let mut last_clean = 0;
+    for s in &scans {
+        mapper.insert(s, s.odom);
+        pb.inc(1);
+        if let Some((tx, _)) = &cleaner
+            && args.clean_every > 0
+            && mapper.nodes().len() >= last_clean + args.clean_every
+        {
+            last_clean = mapper.nodes().len();
+            let _ = tx.try_send(Some(trinary(&mapper)));
+        }
+    }
+    let stats = mapper.finish();
+    let map_s = t0.elapsed().as_secs_f64();
+    pb.finish_and_clear();
+
+    let grid = trinary(&mapper);
+    let traj = mapper.trajectory();
+    save_map(args.out.join("map.yaml"), &grid, &SaveOptions::default())?;
+    let path: Vec<(f64, f64)> = traj.poses.iter().map(|p| (p.x, p.y)).collect();
+    write_png_preview(
+        args.out.join("map.png"),
+        &grid,
+        &[Overlay::Polyline {
+            points: path,
+            color: [220, 30, 30],
+        }],
+    )?;
+    write_atomic(args.out.join("trajectory.csv"), traj.to_csv().as_bytes())?;
+    write_atomic(args.out.join("trajectory.tum"), traj.to_tum().as_bytes())?;
+    eprintln!(
+        "mapped {} scans → {} nodes, {} submaps, {} loop closures ({} searches) in {:.2} s; map {}×{} at {} m",
+        stats.scans_seen,
+        stats.nodes,
+        stats.submaps,
+        stats.loop_constraints,
+        stats.loop_searches,
+        map_s,
+        grid.width(),
+        grid.height(),
+        cfg.resolution
+    );
+    if let Some((tx, handle)) = cleaner {
+        let _ = tx.send(Some(grid.clone()));
+        let _ = tx.send(None);
+        drop(tx);
+        match handle.join() {
+            Ok(r) => r?,
+            Err(_) => anyhow::bail!("the cleaning thread panicked"),
+        }
+    }
+    let mut report = serde_json::json!({
+        "log": args.log.display().to_string(),
+        "scans": stats.scans_seen,
+        "nodes": stats.nodes,
+        "submaps": stats.submaps,
+        "loop_searches": stats.loop_searches,
+        "loop_constraints": stats.loop_constraints,
+        "log_duration_s": duration,
+        "processing_s": map_s,
+        "realtime_factor": duration / map_s.max(1e-9),
+        "odometry_noise": args.add_odometry_noise.then_some(serde_json::to_value(noise)?),
+    });
+    if let Some(rel) = &args.relations {
+        let rels = read_relations(rel)?;
+        let r = relations_error(&rels, &traj, args.time_offset, args.tolerance)?;
+        let odom = slam::Trajectory::new(scans.iter().map(|s| (s.timestamp, s.odom)).collect());
+        let o = relations_error(&rels, &odom, args.time_offset, args.tolerance).ok();
+        println!(
+            "| Intel-style benchmark ({} of {} relations) | abs trans (m) | abs rot (°) |",
+            r.matched, r.total
+        );
+        println!("|---|---|---|");
+        if let Some(o) = &o {
+            println!(
+                "| input odometry | {:.4} | {:.3} |",
+                o.abs_trans, o.abs_rot_deg
+            );
+        }
+        println!(
+            "| ganslam map | {:.4} | {:.3} |",
+            r.abs_trans, r.abs_rot_deg
+        );
+        println!("| Graph Mapping (Kümmerle 2009) | 0.031 ± 0.026 | 1.3 ± 4.7 |");
+        println!("| Cartographer (Hess 2016) | 0.0229 ± 0.0239 | 0.453 ± 1.335 |");
+        println!(
+            "| speed | {:.2} s for {:.0} s of log: {:.0}× real time ({} threads) | Cartographer 15× |",
+            map_s,
+            duration,
+            duration / map_s.max(1e-9),
+            rayon::current_num_threads()
+        );
+        report["relations"] = serde_json::json!({
+            "matched": r.matched, "total": r.total,
+            "abs_trans_mean": r.abs_trans.mean, "abs_trans_std": r.abs_trans.std,
+            "abs_rot_deg_mean": r.abs_rot_deg.mean, "abs_rot_deg_std": r.abs_rot_deg.std,
+            "sq_trans_mean": r.sq_trans.mean, "sq_rot_deg_mean": r.sq_rot_deg.mean,
+            "odometry_abs_trans_mean": o.as_ref().map(|o| o.abs_trans.mean),
+        });
+    }
+    write_atomic(
+        args.out.join("report.json"),
+        serde_json::to_string_pretty(&report)?.as_bytes(),
+    )?;
+    Ok(())
+}
+
+type CleanJob = Option<TrinaryGrid>;
+
+fn spawn_cleaner(
+    model: PathBuf,
+    out: PathBuf,
+) -> (
+    mpsc::SyncSender<CleanJob>,
+    std::thread::JoinHandle<anyhow::Result<()>>,
+) {
+    let (tx, rx) = mpsc::sync_channel::<CleanJob>(1);
+    let handle = std::thread::spawn(move || -> anyhow::Result<()> {
+        let dev = gan::default_device();
+        let cleaner = gan::Cleaner::load(&model, &dev)
+            .with_context(|| format!("cannot load the generator {}", model.display()))?;
+        let mut last = None;
+        while let Ok(Some(grid)) = rx.recv() {
+            let clean = cleaner.clean(&grid);
+            save_map(out.join("map_clean.yaml"), &clean, &SaveOptions::default())?;
+            last = Some(clean);
+        }
+        if let Some(clean) = last {
+            write_png_preview(out.join("map_clean.png"), &clean, &[])?;
+        }
+        Ok(())
+    });
+    (tx, handle)
+}
+
+/// A folder of 3-D point clouds: the lidar3d front end (DLO odometry → LaserScans) into the same
+/// 2-D mapper (docs/lidar3d.md). Without `--config` the 3-D preset is used.
+fn map_clouds(args: &Args) -> anyhow::Result<()> {
+    use slam::lidar3d::pipeline;
+    let config = if args.config == Path::new("configs/slam/carmen.json") {
+        PathBuf::from("configs/slam/vlp16.json")
+    } else {
+        args.config.clone()
+    };
+    let cfg = pipeline::CloudMapConfig::load(&config)?;
+    let pb = progress::bar(0, "clouds");
+    let run = pipeline::map_folder(&args.log, &cfg, args.limit, &mut |i, n| {
+        pb.set_length(n as u64);
+        pb.set_position(i as u64);
+    })?;
+    pb.finish_and_clear();
+    let grid = pipeline::write_outputs(&run, &cfg, &args.log, &args.out)?;
+    let n = run.stats.len().max(1) as f64;
+    eprintln!(
+        "mapped {} clouds ({:.0} → {:.0} points after crop and voxel grid on average), {} keyframes, {:.1} ms/scan odometry, {:.2} s total; map {}×{}",
+        run.stats.len(),
+        run.stats.iter().map(|s| s.raw_points as f64).sum::<f64>() / n,
+        run.stats.iter().map(|s| s.filtered_points as f64).sum::<f64>() / n,
+        run.stats.last().map_or(0, |s| s.keyframes),
+        run.stats.iter().map(|s| s.seconds).sum::<f64>() * 1e3 / n,
+        run.seconds,
+        grid.width(),
+        grid.height()
+    );
+    if let Some(model) = &args.model {
+        let (tx, handle) = spawn_cleaner(model.clone(), args.out.clone());
+        let _ = tx.send(Some(grid));
+        let _ = tx.send(None);
+        drop(tx);
+        match handle.join() {
+            Ok(r) => r?,
+            Err(_) => anyhow::bail!("the cleaning thread panicked"),
+        }
+    }
+    Ok(())
+}
