@@ -14,7 +14,7 @@ pub use error::MapIoError;
 pub use map::{
     MapFile, MapMode, MapParams, SaveOptions, load_image_as_map, load_map, save_map, save_prob_map,
 };
-pub use preview::{Overlay, write_png_preview};
+pub use preview::{Overlay, write_png_preview, write_png_preview_scaled};
 
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicU64, Ordering};

@@ -29,31 +29,56 @@ pub fn write_png_preview(
     grid: &TrinaryGrid,
     overlays: &[Overlay],
 ) -> Result<(), MapIoError> {
+    write_png_preview_scaled(path, grid, overlays, 1)
+}
+
+/// As [`write_png_preview`], each cell drawn as `scale × scale` pixels (1..=16) so that
+/// trajectories stay readable on small maps; overlays are drawn at the scaled resolution.
+pub fn write_png_preview_scaled(
+    path: impl AsRef<Path>,
+    grid: &TrinaryGrid,
+    overlays: &[Overlay],
+    scale: u32,
+) -> Result<(), MapIoError> {
     let path = path.as_ref();
-    let (w, h) = (grid.width(), grid.height());
-    if w == 0 || h == 0 {
+    if !(1..=16).contains(&scale) {
+        return Err(MapIoError::invalid(
+            path,
+            format!("preview scale must be 1..=16 pixels per cell, not {scale}"),
+        ));
+    }
+    let s = scale as usize;
+    let (gw, gh) = (grid.width(), grid.height());
+    if gw == 0 || gh == 0 {
         return Err(MapIoError::invalid(path, "cannot preview an empty map"));
     }
+    let (w, h) = (gw * s, gh * s);
     let mut canvas = Canvas {
         w,
         h,
         rgb: Vec::with_capacity(w * h * 3),
     };
     for row in grid.rows_top_down() {
-        for c in row {
-            let g = match c {
-                Cell::Free => 255,
-                Cell::Occupied => 0,
-                Cell::Unknown => 205,
-            };
-            canvas.rgb.extend_from_slice(&[g, g, g]);
+        let line: Vec<u8> = row
+            .iter()
+            .flat_map(|c| {
+                let g = match c {
+                    Cell::Free => 255,
+                    Cell::Occupied => 0,
+                    Cell::Unknown => 205,
+                };
+                std::iter::repeat_n(g, 3 * s)
+            })
+            .collect();
+        for _ in 0..s {
+            canvas.rgb.extend_from_slice(&line);
         }
     }
     let meta = grid.meta();
     // World → continuous pixel coordinates (x right, y down from the top edge).
     let to_px = |&(x, y): &(f64, f64)| {
         let (fx, fy) = meta.world_to_grid(x, y);
-        (fx, h as f64 - fy)
+        (fx * s as f64, (gh as f64 - fy) * s as f64)
     };
     for o in overlays {
         match o {
@@ -212,6 +237,29 @@ mod tests {
             assert_eq!(img.get_pixel(x, 4).0, red, "bottom row pixel {x}");
             assert_eq!(img.get_pixel(x, 3).0, [255, 255, 255]);
         }
+    }
+
+    #[test]
+    fn scaled_preview_repeats_cells_and_scales_overlays() {
+        let dir = tempfile::tempdir().unwrap();
+        let meta = GridMeta::new(3, 2, 1.0, Pose2::default());
+        let mut grid = Grid::new(meta, Cell::Free);
+        grid.set(0, 1, Cell::Occupied); // top-left cell
+        let p = dir.path().join("s.png");
+        let green = [0, 255, 0];
+        let dot = Overlay::Points {
+            points: vec![(2.5, 0.5)],
+            color: green,
+            radius: 0,
+        };
+        write_png_preview_scaled(&p, &grid, &[dot], 4).unwrap();
+        let img = image::open(&p).unwrap().to_rgb8();
+        assert_eq!((img.width(), img.height()), (12, 8));
+        assert_eq!(img.get_pixel(3, 3).0, [0, 0, 0]);
+        assert_eq!(img.get_pixel(4, 3).0, [255, 255, 255]);
+        // World (2.5, 0.5) → scaled pixel (10, 6).
+        assert_eq!(img.get_pixel(10, 6).0, green);
+        assert!(write_png_preview_scaled(&p, &grid, &[], 0).is_err());
     }
 
     #[test]
