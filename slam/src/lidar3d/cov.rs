@@ -113,14 +113,58 @@ pub fn covariances(points: &[Point], tree: &Tree, k: usize) -> Vec<Matrix3<f64>>
         .collect()
 }
 
-/// `V diag(eps, 1, 1) Vᵀ` with V the eigenvectors of `c` (ascending eigenvalues).
+/// `V diag(eps, 1, 1) Vᵀ` with V the eigenvectors of `c` (ascending eigenvalues), i.e.
+/// `I − (1 − eps) n nᵀ` with `n` the eigenvector of the smallest eigenvalue.
 pub fn plane_regularise(c: &Matrix3<f64>) -> Matrix3<f64> {
-    let eig = c.symmetric_eigen();
-    let mut order = [0usize, 1, 2];
-    order.sort_by(|&a, &b| eig.eigenvalues[a].total_cmp(&eig.eigenvalues[b]));
-    let n = eig.eigenvectors.column(order[0]).into_owned();
-    // V diag(eps,1,1) Vᵀ = I - (1-eps) n nᵀ.
+    let n = smallest_eigenvector(c);
     Matrix3::identity() - (1.0 - PLANE_EPS) * n * n.transpose()
+}
+
+/// Unit eigenvector of the smallest eigenvalue of a symmetric 3×3 matrix: closed-form eigenvalue
+/// (trigonometric solution of the characteristic cubic), eigenvector from the largest cross
+/// product of rows of `C − λI`; falls back to the iterative solver when that is ill-conditioned
+/// (repeated smallest eigenvalue, e.g. collinear neighbours).
+pub fn smallest_eigenvector(c: &Matrix3<f64>) -> Vector3<f64> {
+    let scale = c.abs().max();
+    if scale > 0.0 && scale.is_finite() {
+        let a = c / scale;
+        let q = a.trace() / 3.0;
+        let p1 = a.m12 * a.m12 + a.m13 * a.m13 + a.m23 * a.m23;
+        let p2 = (a.m11 - q).powi(2) + (a.m22 - q).powi(2) + (a.m33 - q).powi(2) + 2.0 * p1;
+        let p = (p2 / 6.0).sqrt();
+        if p > 1e-12 {
+            let b = (a - Matrix3::identity() * q) / p;
+            let r = (b.determinant() / 2.0).clamp(-1.0, 1.0);
+            let phi = r.acos() / 3.0;
+            // Eigenvalues q + 2p cos(phi + 2πk/3); the smallest is k = 1.
+            let lambda = q + 2.0 * p * (phi + 2.0 * std::f64::consts::FRAC_PI_3).cos();
+            let m = a - Matrix3::identity() * lambda;
+            let (r0, r1, r2) = (
+                m.row(0).transpose(),
+                m.row(1).transpose(),
+                m.row(2).transpose(),
+            );
+            let cands = [r0.cross(&r1), r0.cross(&r2), r1.cross(&r2)];
+            let mut best = cands[0];
+            for v in &cands[1..] {
+                if v.norm_squared() > best.norm_squared() {
+                    best = *v;
+                }
+            }
+            // Well separated from the middle eigenvalue: the cross product is reliable.
+            if best.norm_squared() > 1e-10 {
+                return best.normalize();
+            }
+        }
+    }
+    let eig = c.symmetric_eigen();
+    let mut k = 0;
+    for i in 1..3 {
+        if eig.eigenvalues[i] < eig.eigenvalues[k] {
+            k = i;
+        }
+    }
+    eig.eigenvectors.column(k).into_owned()
 }
 
 #[cfg(test)]
@@ -145,5 +189,38 @@ mod tests {
         let t = Vector3::new(1.0, 0.0, 0.5).normalize();
         assert!(((t.transpose() * cov * t)[0] - 1.0).abs() < 1e-6);
         assert!((cov.determinant() - PLANE_EPS).abs() < 1e-9);
+    }
+
+    #[test]
+    fn closed_form_eigenvector_matches_iterative_solver() {
+        let mut seed = 12345u64;
+        let mut rnd = || {
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+        };
+        for i in 0..500 {
+            let a = Matrix3::from_fn(|_, _| rnd());
+            // Mix of generic, flat (plane-like) and nearly isotropic matrices.
+            let d = match i % 3 {
+                0 => Matrix3::from_diagonal(&Vector3::new(1.0, 0.5, 0.1)),
+                1 => Matrix3::from_diagonal(&Vector3::new(1.0, 0.8, 1e-6)),
+                _ => Matrix3::from_diagonal(&Vector3::new(1.0, 1.0 - 1e-3, 0.99)),
+            };
+            let q = a.qr().q();
+            let c = q * d * q.transpose();
+            let n = smallest_eigenvector(&c);
+            let eig = c.symmetric_eigen();
+            let k = (0..3)
+                .min_by(|&x, &y| eig.eigenvalues[x].total_cmp(&eig.eigenvalues[y]))
+                .unwrap();
+            let m = eig.eigenvectors.column(k);
+            assert!((n.dot(&m).abs() - 1.0).abs() < 1e-6, "case {i}: {n} vs {m}");
+        }
+        // Collinear neighbours: repeated zero eigenvalue, any unit normal ⟂ the line is valid.
+        let line = Vector3::new(1.0, 2.0, 2.0) / 3.0;
+        let n = smallest_eigenvector(&(line * line.transpose()));
+        assert!(n.dot(&line).abs() < 1e-9 && (n.norm() - 1.0).abs() < 1e-12);
     }
 }

@@ -114,6 +114,8 @@ pub struct FrameStats {
     pub keyframe_thresh_d: f64,
     /// Wall time of the whole scan (filters included), seconds.
     pub seconds: f64,
+    /// Stage times in seconds: [filters, covariances, S2S, submap, S2M, keyframe update].
+    pub stage_seconds: [f64; 6],
 }
 
 struct Keyframe {
@@ -189,7 +191,15 @@ impl Odometry {
             spaciousness: self.spaciousness.unwrap_or(0.0),
             keyframe_thresh_d: self.thresh_d,
             seconds: 0.0,
+            stage_seconds: [0.0; 6],
         };
+        let mut lap = t0;
+        let mut stage = |k: usize, st: &mut FrameStats| {
+            let now = Instant::now();
+            st.stage_seconds[k] = (now - lap).as_secs_f64();
+            lap = now;
+        };
+        stage(0, &mut stats);
         if filtered.len() < self.cfg.min_points.max(1) {
             // DLO drops the scan; keep the motion model running so the next one has a guess.
             self.world_from_sensor *= self.last_delta;
@@ -199,6 +209,7 @@ impl Odometry {
         }
         self.update_spaciousness(&filtered);
         let scan = CovCloud::new(filtered, self.cfg.s2s_k)?;
+        stage(1, &mut stats);
 
         let Some(prev) = self.prev.take() else {
             // First scan: S2S target and first keyframe.
@@ -220,8 +231,10 @@ impl Odometry {
         let s2s = align(&scan, &prev, &s2s_guess, &self.cfg.s2s);
         stats.s2s_iterations = s2s.iterations;
         let guess = self.world_from_sensor * s2s.target_from_source;
+        stage(2, &mut stats);
 
         stats.submap_rebuilt = self.build_submap(&guess)?;
+        stage(3, &mut stats);
         let world_from_sensor = match &self.submap {
             Some(submap) => {
                 let s2m = align(&scan, submap, &guess, &self.cfg.s2m);
@@ -231,9 +244,11 @@ impl Odometry {
             }
             None => guess,
         };
+        stage(4, &mut stats);
         self.last_delta = self.world_from_sensor.inverse() * world_from_sensor;
         self.world_from_sensor = world_from_sensor;
         stats.new_keyframe = self.update_keyframes(&scan)?;
+        stage(5, &mut stats);
         // The scan, its tree and covariances become the next S2S target (DLO's swap).
         self.prev = Some(scan);
         stats.registered = true;
