@@ -1,0 +1,280 @@
+//! Benchmarks, not tests: `#[ignore]`d, run by `scripts/gicp_compare.py` in release mode:
+//! `cargo test --release -p slam --test lidar3d_bench -- --ignored --nocapture --test-threads 1`.
+//! Each prints one `BENCH {json}` line; nothing here asserts on time.
+
+use std::path::Path;
+use std::time::Instant;
+
+use nalgebra::{Isometry3, Matrix4};
+use sim::vlp16::{Aabb, Vlp16Config, World3, simulate, waypoint_trajectory};
+use slam::lidar3d::{
+    CovCloud, GicpParams, Odometry, OdometryConfig, align, read_cloud, voxel_grid,
+};
+
+const DATA: &str = "../shared/data/real/lidar3d";
+
+fn data_dir(sub: &str) -> Option<std::path::PathBuf> {
+    let p = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("..")
+        .join(DATA)
+        .join(sub);
+    if p.is_dir() {
+        Some(p)
+    } else {
+        eprintln!("skipping: {} not found", p.display());
+        None
+    }
+}
+
+fn one_thread<T: Send>(f: impl FnOnce() -> T + Send) -> T {
+    rayon::ThreadPoolBuilder::new()
+        .num_threads(1)
+        .build()
+        .expect("rayon pool")
+        .install(f)
+}
+
+fn median(mut v: Vec<f64>) -> f64 {
+    v.sort_by(f64::total_cmp);
+    v[v.len() / 2]
+}
+
+fn read_matrix(path: &Path) -> Matrix4<f64> {
+    let text = std::fs::read_to_string(path).expect("reference transform");
+    let v: Vec<f64> = text
+        .split_whitespace()
+        .map(|t| t.parse().expect("number"))
+        .collect();
+    Matrix4::from_row_slice(&v[..16])
+}
+
+fn iso_error(a: &Isometry3<f64>, b: &Matrix4<f64>) -> (f64, f64) {
+    let d = a.to_homogeneous().try_inverse().expect("invertible") * b;
+    let t = d.fixed_view::<3, 1>(0, 3).norm();
+    let r = d.fixed_view::<3, 3>(0, 0).into_owned();
+    let ang = ((r.trace() - 1.0) / 2.0).clamp(-1.0, 1.0).acos();
+    (t, ang)
+}
+
+/// small_gicp's `align()` settings: voxel 0.25, k = 10 covariances, max correspondence 1 m,
+/// 20 LM iterations, 0.1° / 1 mm convergence, one thread.
+#[test]
+#[ignore]
+fn bench_small_gicp_pair() {
+    let Some(dir) = data_dir("small_gicp") else {
+        return;
+    };
+    let src_raw = read_cloud(&dir.join("source.ply")).expect("source.ply");
+    let tgt_raw = read_cloud(&dir.join("target.ply")).expect("target.ply");
+    let reference = read_matrix(&dir.join("T_target_source.txt"));
+    let params = GicpParams::default();
+    let reps = 15;
+    let (mut t_pre, mut t_reg, mut t_all) = (Vec::new(), Vec::new(), Vec::new());
+    let mut last = None;
+    for _ in 0..reps {
+        let (pre, reg, res) = one_thread(|| {
+            let t0 = Instant::now();
+            let tgt = CovCloud::new(voxel_grid(&tgt_raw, 0.25), 10).expect("target");
+            let src = CovCloud::new(voxel_grid(&src_raw, 0.25), 10).expect("source");
+            let t1 = Instant::now();
+            let r = align(&src, &tgt, &Isometry3::identity(), &params);
+            let t2 = Instant::now();
+            (
+                (t1 - t0).as_secs_f64(),
+                (t2 - t1).as_secs_f64(),
+                (r, src.len(), tgt.len()),
+            )
+        });
+        t_pre.push(pre * 1e3);
+        t_reg.push(reg * 1e3);
+        t_all.push((pre + reg) * 1e3);
+        last = Some(res);
+    }
+    let Some((r, ns, nt)) = last else { return };
+    let (et, er) = iso_error(&r.target_from_source, &reference);
+    let m = r.target_from_source.to_homogeneous();
+    println!(
+        "BENCH {{\"name\":\"small_gicp_pair\",\"source_points\":{ns},\"target_points\":{nt},\"iterations\":{},\"converged\":{},\"trans_err_m\":{et:.6e},\"rot_err_rad\":{er:.6e},\"preprocess_ms\":{:.3},\"register_ms\":{:.3},\"total_ms\":{:.3},\"T\":{:?}}}",
+        r.iterations,
+        r.converged,
+        median(t_pre),
+        median(t_reg),
+        median(t_all),
+        m.transpose().as_slice()
+    );
+}
+
+/// Frame-to-frame motion on the 4 KITTI frames: S2S GICP (voxel 0.25, k 10, 1 m) and the full
+/// DLO odometry with default settings.
+#[test]
+#[ignore]
+fn bench_kitti_frames() {
+    let Some(dir) = data_dir("kitti_patchwork") else {
+        return;
+    };
+    let frames: Vec<Vec<[f32; 3]>> = (0..4)
+        .map(|i| read_cloud(&dir.join(format!("{i:06}.bin"))).expect("kitti frame"))
+        .collect();
+    let mut odo = Odometry::new(OdometryConfig::default());
+    let mut poses = Vec::new();
+    let mut times = Vec::new();
+    for f in &frames {
+        let s = one_thread(|| odo.process(f)).expect("odometry");
+        times.push(s.seconds * 1e3);
+        poses.push(s.world_from_sensor);
+        eprintln!(
+            "kitti frame: {} raw → {} cropped → {} voxelised",
+            s.raw_points, s.cropped_points, s.filtered_points
+        );
+    }
+    let mut s2s = Vec::new();
+    for w in frames.windows(2) {
+        let tgt = CovCloud::new(voxel_grid(&crop(&w[0]), 0.25), 10).expect("target");
+        let src = CovCloud::new(voxel_grid(&crop(&w[1]), 0.25), 10).expect("source");
+        let r = align(&src, &tgt, &Isometry3::identity(), &GicpParams::default());
+        s2s.push(r.target_from_source);
+    }
+    let fmt = |v: &[Isometry3<f64>]| -> String {
+        let items: Vec<String> = v
+            .iter()
+            .map(|t| {
+                let (_, _, yaw) = t.rotation.euler_angles();
+                format!(
+                    "[{:.5},{:.5},{:.5},{:.5}]",
+                    t.translation.x, t.translation.y, t.translation.z, yaw
+                )
+            })
+            .collect();
+        format!("[{}]", items.join(","))
+    };
+    let rel: Vec<Isometry3<f64>> = poses.windows(2).map(|w| w[0].inverse() * w[1]).collect();
+    println!(
+        "BENCH {{\"name\":\"kitti_frames\",\"dlo_rel\":{},\"s2s_rel\":{},\"dlo_ms\":{:?}}}",
+        fmt(&rel),
+        fmt(&s2s),
+        times
+            .iter()
+            .map(|t| (t * 1000.0).round() / 1000.0)
+            .collect::<Vec<_>>()
+    );
+}
+
+fn crop(p: &[[f32; 3]]) -> Vec<[f32; 3]> {
+    slam::lidar3d::crop_box(p, 1.0)
+}
+
+/// Per-scan odometry time on full-resolution synthetic VLP-16 sweeps (0.2° azimuth, 28,800
+/// beams) in an indoor flat, one thread, DLO defaults.
+#[test]
+#[ignore]
+fn bench_vlp16_odometry() {
+    let poly = [
+        [0.0, 0.0],
+        [12.0, 0.0],
+        [12.0, 5.0],
+        [7.0, 5.0],
+        [7.0, 10.0],
+        [0.0, 10.0],
+    ];
+    let boxes = vec![
+        Aabb {
+            min: [3.0, 0.0, 0.0],
+            max: [4.0, 0.6, 1.0],
+        },
+        Aabb {
+            min: [10.5, 3.8, 0.0],
+            max: [12.0, 5.0, 2.0],
+        },
+        Aabb {
+            min: [0.0, 6.0, 0.0],
+            max: [0.8, 7.5, 1.8],
+        },
+    ];
+    let w = World3::from_polygon(&poly, 2.7, boxes).expect("world");
+    let wp = [[2.0, 2.0], [9.5, 2.0], [9.5, 3.2], [4.5, 3.2], [4.5, 8.0]];
+    let truth = waypoint_trajectory(&wp, 0.8, 0.1, 0.1, 0.5f64.to_radians(), 2);
+    let clouds = simulate(
+        &w,
+        &truth,
+        &Vlp16Config {
+            seed: 1,
+            ..Default::default()
+        },
+    )
+    .expect("sim");
+    let mut odo = Odometry::new(OdometryConfig::default());
+    let mut times = Vec::new();
+    let mut npts = Vec::new();
+    let mut se = 0.0;
+    let mut stages = [0.0f64; 6];
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(1)
+        .build()
+        .expect("rayon pool");
+    for (c, t) in clouds.iter().zip(&truth) {
+        let s = pool.install(|| odo.process(c)).expect("odometry");
+        for (a, b) in stages.iter_mut().zip(s.stage_seconds) {
+            *a += b * 1e3 / clouds.len() as f64;
+        }
+        times.push(s.seconds * 1e3);
+        npts.push(s.filtered_points as f64);
+        let e = truth[0] * s.world_from_sensor;
+        se += (e.translation.vector - t.translation.vector).norm_squared();
+    }
+    let n = times.len();
+    let mean = times.iter().sum::<f64>() / n as f64;
+    println!(
+        "BENCH {{\"name\":\"vlp16_odometry\",\"scans\":{n},\"raw_points\":{},\"filtered_points_median\":{},\"ms_median\":{:.3},\"ms_mean\":{mean:.3},\"ms_p90\":{:.3},\"keyframes\":{},\"ate_m\":{:.4},\"stage_ms_mean\":{:?}}}",
+        clouds[0].len(),
+        median(npts),
+        median(times.clone()),
+        {
+            let mut t = times.clone();
+            t.sort_by(f64::total_cmp);
+            t[(n * 9) / 10]
+        },
+        odo.num_keyframes(),
+        (se / n as f64).sqrt(),
+        stages.map(|v| (v * 1000.0).round() / 1000.0)
+    );
+}
+
+#[test]
+#[ignore]
+fn micro_knn() {
+    use kiddo::SquaredEuclidean;
+    use std::num::NonZeroUsize;
+    let Some(dir) = data_dir("small_gicp") else {
+        return;
+    };
+    let pts = voxel_grid(&read_cloud(&dir.join("source.ply")).expect("ply"), 0.25);
+    let tree = slam::lidar3d::cov::build_tree(&pts).expect("tree");
+    let t0 = Instant::now();
+    let mut s = 0usize;
+    for p in &pts {
+        s += tree
+            .query(p)
+            .nearest_n::<SquaredEuclidean<f32>>(NonZeroUsize::new(10).unwrap())
+            .execute()
+            .len();
+    }
+    let t1 = Instant::now();
+    for p in &pts {
+        s += tree
+            .query(p)
+            .nearest_one::<SquaredEuclidean<f32>>()
+            .execute()
+            .item as usize;
+    }
+    let t2 = Instant::now();
+    let c = one_thread(|| slam::lidar3d::cov::covariances(&pts, &tree, 10));
+    let t3 = Instant::now();
+    println!(
+        "n={} knn10 {:.3} us/q, nn1 {:.3} us/q, covs {:.3} us/pt {s} {}",
+        pts.len(),
+        (t1 - t0).as_secs_f64() * 1e6 / pts.len() as f64,
+        (t2 - t1).as_secs_f64() * 1e6 / pts.len() as f64,
+        (t3 - t2).as_secs_f64() * 1e6 / pts.len() as f64,
+        c.len()
+    );
+}
