@@ -8,6 +8,7 @@
 //!   .true_pose()  .estimated_pose()  .coverage()  .error_params()
 //! ```
 
+pub mod bench;
 mod config;
 mod error;
 mod errors;

@@ -193,7 +193,7 @@ impl Simulator {
         self.est_pose = start;
         self.est_is_true = true;
         self.ef_map.clear();
-        self.err_map = if self.params.is_error_free() {
+        self.err_map = if self.params.is_error_free() || self.cfg.engine == Engine::Pseudoslam {
             None
         } else {
             let mut m = self
@@ -282,6 +282,14 @@ impl Simulator {
         self.record();
         self.scan();
         Ok(())
+    }
+
+    /// Teleport the robot (true and estimated pose) to `pose` and take one scan into the maps,
+    /// without motion, collision check or trajectory entry — for benchmarks and scripted views.
+    pub fn scan_from(&mut self, pose: Pose2) {
+        self.true_pose = pose;
+        self.est_pose = pose;
+        self.scan();
     }
 
     fn record(&mut self) {
@@ -615,7 +623,7 @@ impl Simulator {
         let sp = if with_err { self.scan_pose() } else { t };
         // true → estimated frame, applied to cell centres
         let est_from_true = sp.compose(&t.inverse());
-        let identity = est_from_true.x == 0.0 && est_from_true.y == 0.0 && est_from_true.yaw == 0.0;
+        let identity = sp == t;
         let meta = *self.world.meta();
         let plan_free = self.world.plan_free();
         self.ef_map.begin_scan();
@@ -635,15 +643,8 @@ impl Simulator {
                 samples.push((ix, iy, hit && r == last));
             }
             // The written value is the ground truth of the sample (PseudoSLAM writes world[true]).
-            let value = |ix: i64, iy: i64| self.world.is_occupied_cell(ix, iy);
-            if log_odds {
-                for &(ix, iy, _) in samples.iter().filter(|s| s.2) {
-                    self.ef_map.observe(ix, iy, true, plan_free);
-                }
-            }
-            for &(ix, iy, _) in &samples {
-                self.ef_map.observe(ix, iy, value(ix, iy), plan_free);
-            }
+            // Erroneous map first: it is cloned from the error-free map the first time the two
+            // observations differ (before this beam enters the error-free map).
             if with_err {
                 let shift = if self.params.pseudo_beam_sigma_px == 0.0 {
                     0
@@ -651,25 +652,35 @@ impl Simulator {
                     (normal(&mut self.rng) * self.params.pseudo_beam_sigma_px).round_ties_even()
                         as i64
                 };
-                if self.err_map.is_none() {
-                    self.err_map = Some(self.ef_map.clone());
+                if self.err_map.is_none() && (shift != 0 || !identity) {
+                    let mut m = self.ef_map.clone();
+                    m.begin_scan();
+                    self.err_map = Some(m);
                 }
-                let Some(m) = self.err_map.as_mut() else {
-                    continue;
-                };
-                for &(ix, iy, _) in &samples {
-                    let occ = self.world.is_occupied_cell(ix, iy);
-                    let (mut ex, mut ey) = (ix + shift, iy + shift);
-                    if !identity {
-                        let (cx, cy) = meta.cell_center_f((ex) as f64, (ey) as f64);
-                        let (wx, wy) = est_from_true.transform(cx, cy);
-                        let (gx, gy) = meta.world_to_grid(wx, wy);
-                        // Round to the nearest cell centre, as the original rounds pixel coordinates.
-                        ex = (gx - 0.5).round_ties_even() as i64;
-                        ey = (gy - 0.5).round_ties_even() as i64;
+                if let Some(m) = self.err_map.as_mut() {
+                    for &(ix, iy, _) in &samples {
+                        let occ = self.world.is_occupied_cell(ix, iy);
+                        let (mut ex, mut ey) = (ix + shift, iy + shift);
+                        if !identity {
+                            let (cx, cy) = meta.cell_center_f(ex as f64, ey as f64);
+                            let (wx, wy) = est_from_true.transform(cx, cy);
+                            let (gx, gy) = meta.world_to_grid(wx, wy);
+                            // Nearest cell centre, as the original rounds pixel coordinates.
+                            ex = (gx - 0.5).round_ties_even() as i64;
+                            ey = (gy - 0.5).round_ties_even() as i64;
+                        }
+                        m.observe(ex, ey, occ, plan_free);
                     }
-                    m.observe(ex, ey, occ, plan_free);
                 }
+            }
+            if log_odds {
+                for &(ix, iy, _) in samples.iter().filter(|s| s.2) {
+                    self.ef_map.observe(ix, iy, true, plan_free);
+                }
+            }
+            for &(ix, iy, _) in &samples {
+                self.ef_map
+                    .observe(ix, iy, self.world.is_occupied_cell(ix, iy), plan_free);
             }
         }
         self.scratch_samples = samples;

@@ -373,6 +373,19 @@ impl World {
             .is_some_and(|(x, y)| self.plan_free[self.meta.index(x, y)])
     }
 
+    /// `n` collision-free poses drawn from `seed` (benchmarks, scripted views).
+    pub fn sample_free_poses(
+        &self,
+        n: usize,
+        radius: f64,
+        seed: u64,
+    ) -> Result<Vec<Pose2>, SimError> {
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        (0..n)
+            .map(|_| self.sample_free_pose(&mut rng, radius, 0.0))
+            .collect()
+    }
+
     /// A collision-free pose with at least `clearance` to any obstacle, uniformly over free cells.
     pub fn sample_free_pose(
         &self,
