@@ -24,7 +24,7 @@ use std::path::{Path, PathBuf};
 use std::sync::Mutex;
 
 use houseexpo::{Plan, PlanSource, Split, SplitLists};
-use ogm::{Cell, TrinaryGrid};
+use ogm::TrinaryGrid;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
@@ -417,9 +417,17 @@ pub fn make_sample(
     })
 }
 
+/// A manifest line: the record and its exact text (re-serialising parsed floats could change
+/// their last digit, and a resumed manifest must keep its bytes).
+#[derive(Clone, Debug, PartialEq)]
+pub struct ManifestLine {
+    pub record: SampleRecord,
+    pub text: String,
+}
+
 /// Read the manifest, keeping the lines that parse and whose three files exist (a killed run
 /// may leave a torn last line or a line whose files were removed).
-pub fn read_manifest(out: &Path) -> Result<BTreeMap<String, SampleRecord>, AgentError> {
+pub fn read_manifest(out: &Path) -> Result<BTreeMap<String, ManifestLine>, AgentError> {
     let path = out.join("manifest.jsonl");
     let mut done = BTreeMap::new();
     let text = match std::fs::read_to_string(&path) {
@@ -436,23 +444,25 @@ pub fn read_manifest(out: &Path) -> Result<BTreeMap<String, SampleRecord>, Agent
             .iter()
             .all(|p| out.join(p).is_file())
         {
-            done.insert(r.name.clone(), r);
+            done.insert(
+                r.name.clone(),
+                ManifestLine {
+                    record: r,
+                    text: line.to_string(),
+                },
+            );
         }
     }
     Ok(done)
 }
 
-fn manifest_bytes(records: &BTreeMap<String, SampleRecord>) -> Result<Vec<u8>, AgentError> {
+fn manifest_bytes(records: &BTreeMap<String, ManifestLine>) -> Vec<u8> {
     let mut out = Vec::new();
     for r in records.values() {
-        let line = serde_json::to_string(r).map_err(|e| AgentError::Config {
-            key: "manifest".into(),
-            msg: e.to_string(),
-        })?;
-        out.extend_from_slice(line.as_bytes());
+        out.extend_from_slice(r.text.as_bytes());
         out.push(b'\n');
     }
-    Ok(out)
+    out
 }
 
 /// Per-policy statistics of a dataset.
@@ -518,7 +528,7 @@ pub fn generate(
     }
     let mut done = read_manifest(out)?;
     // Drop torn or stale lines now so appends start on a clean line.
-    write(out, "manifest.jsonl", &manifest_bytes(&done)?)?;
+    write(out, "manifest.jsonl", &manifest_bytes(&done))?;
     let manifest_path = out.join("manifest.jsonl");
     let file = OpenOptions::new()
         .append(true)
@@ -534,7 +544,7 @@ pub fn generate(
         .flat_map(|j| (0..n_agents).map(move |a| sample_name(&j.plan.id, a)))
         .filter(|n| done.contains_key(n))
         .count();
-    let new_records: Mutex<Vec<SampleRecord>> = Mutex::new(Vec::new());
+    let new_records: Mutex<Vec<ManifestLine>> = Mutex::new(Vec::new());
     let new_failures: Mutex<Vec<Failure>> = Mutex::new(Vec::new());
     let fail = |plan: &str, agent: Option<usize>, e: AgentError| {
         if let Ok(mut f) = new_failures.lock() {
@@ -577,7 +587,21 @@ pub fn generate(
             todo.par_iter().for_each(|&agent| {
                 match make_sample(resolved, &world, job, agent, out) {
                     Ok(rec) => {
-                        let line = serde_json::to_string(&rec).unwrap_or_default();
+                        let line = match serde_json::to_string(&rec) {
+                            Ok(l) => l,
+                            Err(e) => {
+                                fail(
+                                    id,
+                                    Some(agent),
+                                    AgentError::Config {
+                                        key: "manifest".into(),
+                                        msg: e.to_string(),
+                                    },
+                                );
+                                progress(1);
+                                return;
+                            }
+                        };
                         let appended = appender
                             .lock()
                             .map_err(|_| std::io::Error::other("manifest lock poisoned"))
@@ -589,7 +613,10 @@ pub fn generate(
                         match appended {
                             Ok(()) => {
                                 if let Ok(mut v) = new_records.lock() {
-                                    v.push(rec);
+                                    v.push(ManifestLine {
+                                        record: rec,
+                                        text: line,
+                                    });
                                 }
                             }
                             Err(source) => fail(
@@ -622,9 +649,9 @@ pub fn generate(
     let new_records = new_records.into_inner().unwrap_or_default();
     let made = new_records.len();
     for r in new_records {
-        done.insert(r.name.clone(), r);
+        done.insert(r.record.name.clone(), r);
     }
-    write(out, "manifest.jsonl", &manifest_bytes(&done)?)?;
+    write(out, "manifest.jsonl", &manifest_bytes(&done))?;
     failures.extend(new_failures.into_inner().unwrap_or_default());
     failures.sort();
     let summary = summarize(&done, made, skipped, failures);
@@ -634,13 +661,13 @@ pub fn generate(
 }
 
 fn summarize(
-    done: &BTreeMap<String, SampleRecord>,
+    done: &BTreeMap<String, ManifestLine>,
     made: usize,
     skipped: usize,
     failures: Vec<Failure>,
 ) -> Summary {
     let mut per_policy: BTreeMap<String, PolicyStats> = BTreeMap::new();
-    for r in done.values() {
+    for r in done.values().map(|l| &l.record) {
         let s = per_policy.entry(r.policy.clone()).or_default();
         s.pairs += 1;
         s.mean_coverage += r.coverage;
@@ -654,9 +681,12 @@ fn summarize(
         pairs: done.len(),
         train_pairs: done
             .values()
-            .filter(|r| r.split == DataSplit::Train)
+            .filter(|r| r.record.split == DataSplit::Train)
             .count(),
-        test_pairs: done.values().filter(|r| r.split == DataSplit::Test).count(),
+        test_pairs: done
+            .values()
+            .filter(|r| r.record.split == DataSplit::Test)
+            .count(),
         made,
         skipped,
         per_policy,
@@ -708,6 +738,5 @@ pub fn pairs_sheet(
             key: "sheet".into(),
             msg: e.to_string(),
         })?;
-    let _ = Cell::Unknown;
     Ok(bytes)
 }
