@@ -27,7 +27,7 @@ pub struct Args {
     #[arg(long, default_value = "models/cpu-small/generator.bpk")]
     model: PathBuf,
     /// Bundled CARMEN laser-log piece to map.
-    #[arg(long, default_value = "slam/data/intel-head.gfs.log")]
+    #[arg(long, default_value = "slam/data/intel_head150.gfs.log")]
     log: PathBuf,
     /// Plans used for the paired dataset.
     #[arg(long, default_value_t = 10)]
