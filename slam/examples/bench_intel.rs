@@ -6,7 +6,7 @@ use std::path::PathBuf;
 use std::time::Instant;
 
 use slam::metrics::{read_relations, relations_error};
-use slam::{INTEL_GFS_TO_UNIX, Mapper2d, MapperConfig, OdometryNoise, ReadOptions, Trajectory};
+use slam::{INTEL_GFS_TO_UNIX, Mapper2d, MapperConfig, ReadOptions, Trajectory};
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let args: Vec<String> = std::env::args().collect();
@@ -19,22 +19,11 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         .get(2)
         .map(PathBuf::from)
         .unwrap_or(root.join("../shared/data/real/carmen"));
-    let text = std::fs::read_to_string(&config)?;
-    let mut value: serde_json::Value = serde_json::from_str(&text)?;
-    let mut noise: OdometryNoise = match value
-        .as_object_mut()
-        .and_then(|o| o.remove("odometry_noise"))
-    {
-        Some(v) => serde_json::from_value(v)?,
-        None => OdometryNoise::default(),
-    };
-    if let Some(o) = value.as_object_mut() {
-        o.remove("comment");
-    }
+    let cfg = MapperConfig::load(&config)?;
+    let mut noise = cfg.odometry_noise;
     if let Some(s) = args.get(3) {
         noise.seed = s.parse()?;
     }
-    let cfg: MapperConfig = serde_json::from_value(value)?;
     let log = slam::read_log(&data.join("intel.gfs.log"), &ReadOptions::default())?;
     let rels = read_relations(&data.join("intel.relations"))?;
     let mut scans = log.scans;

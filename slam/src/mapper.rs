@@ -105,6 +105,10 @@ pub struct MapperConfig {
     pub occupied_threshold: f64,
     pub free_threshold: f64,
     pub seed: u64,
+    /// Noise model used to fake odometry from corrected poses (`ganslam map --add-odometry-noise`).
+    pub odometry_noise: crate::OdometryNoise,
+    /// Free text, ignored.
+    pub comment: String,
 }
 
 impl Default for MapperConfig {
@@ -135,6 +139,8 @@ impl Default for MapperConfig {
             occupied_threshold: 0.65,
             free_threshold: 0.196,
             seed: 0,
+            odometry_noise: crate::OdometryNoise::default(),
+            comment: String::new(),
         }
     }
 }
@@ -578,7 +584,8 @@ mod tests {
         let mut ranges = vec![81.83f32; 360];
         for (x, y) in pts.hits {
             let a = y.atan2(x);
-            let i = (((a + std::f64::consts::PI) / std::f64::consts::TAU * 360.0).round() as usize) % 360;
+            let i = (((a + std::f64::consts::PI) / std::f64::consts::TAU * 360.0).round() as usize)
+                % 360;
             ranges[i] = x.hypot(y) as f32;
         }
         LaserScan {
@@ -594,14 +601,25 @@ mod tests {
     /// Drive the ring once and a bit: ground truth every 0.5 m, heading along the corridor.
     fn ring_path() -> Vec<Pose2> {
         let mut v = Vec::new();
-        let corners = [(-6.5, -6.5), (6.5, -6.5), (6.5, 6.5), (-6.5, 6.5), (-6.5, -6.5), (6.5, -6.5)];
+        let corners = [
+            (-6.5, -6.5),
+            (6.5, -6.5),
+            (6.5, 6.5),
+            (-6.5, 6.5),
+            (-6.5, -6.5),
+            (6.5, -6.5),
+        ];
         for w in corners.windows(2) {
             let (a, b) = (w[0], w[1]);
             let yaw = (b.1 - a.1).atan2(b.0 - a.0);
             let n = 26;
             for k in 0..n {
                 let t = k as f64 / n as f64;
-                v.push(Pose2::new(a.0 + t * (b.0 - a.0), a.1 + t * (b.1 - a.1), yaw));
+                v.push(Pose2::new(
+                    a.0 + t * (b.0 - a.0),
+                    a.1 + t * (b.1 - a.1),
+                    yaw,
+                ));
             }
         }
         v.truncate(26 * 4 + 10);
@@ -643,8 +661,16 @@ mod tests {
         }
         // End-point error relative to the start (the frame is anchored at the first scan).
         let traj = m.trajectory();
-        let gt = Trajectory::new(truth.iter().enumerate().map(|(k, p)| (k as f64, *p)).collect());
-        crate::metrics::ate(&traj, &gt, 1e-6).map(|a| a.rmse).unwrap_or(f64::INFINITY)
+        let gt = Trajectory::new(
+            truth
+                .iter()
+                .enumerate()
+                .map(|(k, p)| (k as f64, *p))
+                .collect(),
+        );
+        crate::metrics::ate(&traj, &gt, 1e-6)
+            .map(|a| a.rmse)
+            .unwrap_or(f64::INFINITY)
     }
 
     #[test]
@@ -652,7 +678,10 @@ mod tests {
         let drifted = run(false);
         let closed = run(true);
         assert!(drifted > 0.5, "odometry-only ATE {drifted}");
-        assert!(closed < 0.15 && closed < 0.2 * drifted, "ATE {closed} vs {drifted} without loop closure");
+        assert!(
+            closed < 0.15 && closed < 0.2 * drifted,
+            "ATE {closed} vs {drifted} without loop closure"
+        );
     }
 
     #[test]

@@ -11,7 +11,7 @@ use anyhow::Context;
 use ogm::TrinaryGrid;
 use ogm::io::{Overlay, SaveOptions, save_map, write_atomic, write_png_preview};
 use slam::metrics::{read_relations, relations_error};
-use slam::{Mapper2d, MapperConfig, OdometryNoise, ReadOptions};
+use slam::{Mapper2d, MapperConfig, ReadOptions};
 
 use crate::progress;
 
@@ -52,30 +52,6 @@ pub struct Args {
     tolerance: f64,
 }
 
-/// The mapper config plus an optional `odometry_noise` block (and a free `comment`).
-fn load_config(path: &Path) -> anyhow::Result<(MapperConfig, OdometryNoise)> {
-    let text = std::fs::read_to_string(path)
-        .with_context(|| format!("cannot read config {}", path.display()))?;
-    let mut value: serde_json::Value = serde_json::from_str(&text)
-        .with_context(|| format!("{}: not valid JSON", path.display()))?;
-    let noise = match value
-        .as_object_mut()
-        .and_then(|o| o.remove("odometry_noise"))
-    {
-        Some(v) => serde_json::from_value(v)
-            .with_context(|| format!("{}: key odometry_noise", path.display()))?,
-        None => OdometryNoise::default(),
-    };
-    if let Some(o) = value.as_object_mut() {
-        o.remove("comment");
-    }
-    let cfg: MapperConfig = serde_json::from_value(value)
-        .with_context(|| format!("{}: not a mapper config", path.display()))?;
-    cfg.validate()
-        .map_err(|m| anyhow::anyhow!("{}: {m}", path.display()))?;
-    Ok((cfg, noise))
-}
-
 fn trinary(mapper: &Mapper2d) -> TrinaryGrid {
     mapper.render().to_trinary(&mapper.config().thresholds())
 }
@@ -84,7 +60,8 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     if args.log.is_dir() {
         return map_clouds(&args);
     }
-    let (cfg, mut noise) = load_config(&args.config)?;
+    let cfg = MapperConfig::load(&args.config)?;
+    let mut noise = cfg.odometry_noise;
     if let Some(s) = args.noise_seed {
         noise.seed = s;
     }
@@ -271,7 +248,11 @@ fn map_clouds(args: &Args) -> anyhow::Result<()> {
         "mapped {} clouds ({:.0} → {:.0} points after crop and voxel grid on average), {} keyframes, {:.1} ms/scan odometry, {:.2} s total; map {}×{}",
         run.stats.len(),
         run.stats.iter().map(|s| s.raw_points as f64).sum::<f64>() / n,
-        run.stats.iter().map(|s| s.filtered_points as f64).sum::<f64>() / n,
+        run.stats
+            .iter()
+            .map(|s| s.filtered_points as f64)
+            .sum::<f64>()
+            / n,
         run.stats.last().map_or(0, |s| s.keyframes),
         run.stats.iter().map(|s| s.seconds).sum::<f64>() * 1e3 / n,
         run.seconds,
