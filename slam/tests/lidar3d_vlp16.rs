@@ -169,3 +169,57 @@ fn box_dist(b: &Aabb, x: f64, y: f64) -> f64 {
         .min(y - b.min[1])
         .min(b.max[1] - y)
 }
+
+#[test]
+fn folder_pipeline_writes_a_map_through_the_2d_mapper() {
+    use slam::lidar3d::io::kitti_bin_bytes;
+    use slam::lidar3d::pipeline::{CloudMapConfig, map_folder, write_outputs};
+    let w = world();
+    let wp = [[2.0, 2.0], [9.5, 2.0], [9.5, 3.2]];
+    let truth = waypoint_trajectory(&wp, 0.8, 0.5, 0.35, 0.0, 3);
+    let cfg = Vlp16Config {
+        azimuth_step_deg: 1.0,
+        seed: 2,
+        ..Default::default()
+    };
+    let clouds = simulate(&w, &truth, &cfg).unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    for (i, c) in clouds.iter().enumerate() {
+        std::fs::write(dir.path().join(format!("{i:06}.bin")), kitti_bin_bytes(c)).unwrap();
+    }
+    let preset =
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../configs/slam/vlp16.json");
+    let mcfg = CloudMapConfig::load(&preset).unwrap();
+    let mut calls = 0;
+    let run = map_folder(dir.path(), &mcfg, None, &mut |i, n| {
+        calls += 1;
+        assert!(i <= n);
+    })
+    .unwrap();
+    assert_eq!(calls, clouds.len());
+    assert_eq!(run.poses.len(), clouds.len());
+    let last = truth[0] * run.poses[clouds.len() - 1];
+    let err = (last.translation.vector - truth[clouds.len() - 1].translation.vector).norm();
+    assert!(err < 0.1, "end-point error {err}");
+    let out = tempfile::tempdir().unwrap();
+    let grid = write_outputs(&run, &mcfg, dir.path(), out.path()).unwrap();
+    for f in [
+        "map.yaml",
+        "map.pgm",
+        "map.png",
+        "trajectory.tum",
+        "odometry3d.tum",
+        "report.json",
+    ] {
+        assert!(out.path().join(f).is_file(), "{f} missing");
+    }
+    let (_, free, occ) = grid.counts();
+    assert!(free > 5000 && occ > 300, "free {free}, occupied {occ}");
+    let tum = std::fs::read_to_string(out.path().join("odometry3d.tum")).unwrap();
+    assert_eq!(tum.lines().count(), clouds.len() + 1);
+    // A bad preset names the file and the key.
+    let bad = out.path().join("bad.json");
+    std::fs::write(&bad, r#"{"lidar3d": {"odometry": {"scan_voxl": 0.25}}}"#).unwrap();
+    let e = CloudMapConfig::load(&bad).unwrap_err().to_string();
+    assert!(e.contains("bad.json") && e.contains("scan_voxl"), "{e}");
+}

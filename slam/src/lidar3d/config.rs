@@ -14,10 +14,6 @@ use super::scan2d::ScanParams;
 pub struct Lidar3dConfig {
     pub odometry: OdometryConfig,
     pub scan: ScanParams,
-    /// 2-D grid resolution (m/cell).
-    pub resolution: f64,
-    /// Length of free rays for empty azimuth bins (m); 0 disables them.
-    pub free_range: f64,
     /// Seconds between frames when the folder has no timestamps.
     pub default_period: f64,
 }
@@ -27,8 +23,6 @@ impl Default for Lidar3dConfig {
         Lidar3dConfig {
             odometry: OdometryConfig::default(),
             scan: ScanParams::default(),
-            resolution: 0.05,
-            free_range: 0.0,
             default_period: 0.1,
         }
     }

@@ -22,6 +22,7 @@ pub mod gicp;
 pub mod io;
 pub mod lzf;
 pub mod odometry;
+pub mod pipeline;
 pub mod scan2d;
 
 pub use config::Lidar3dConfig;
