@@ -486,13 +486,19 @@ pub fn run_eval(
     Ok(report)
 }
 
-/// Rows of (input, output, truth) maps, each scaled (nearest) into a `tile`×`tile` cell,
-/// on a mid-grey background with 4-px gutters.
+/// Rows of (input, output, truth) maps, each scaled into a `tile`×`tile` cell on a mid-grey
+/// background with 4-px gutters. Downscaling keeps the most telling class of each source
+/// block (occupied over free over unknown), so one-cell walls stay visible.
 pub fn grid_image(rows: &[[TrinaryGrid; 3]], tile: usize) -> (usize, usize, Vec<u8>) {
     let gap = 4;
     let w = 3 * tile + 4 * gap;
     let h = rows.len() * tile + (rows.len() + 1) * gap;
     let mut px = vec![128u8; w * h];
+    let rank = |c: Cell| match c {
+        Cell::Occupied => 2,
+        Cell::Free => 1,
+        Cell::Unknown => 0,
+    };
     for (r, maps) in rows.iter().enumerate() {
         for (c, g) in maps.iter().enumerate() {
             let (gw, gh) = (g.width().max(1), g.height().max(1));
@@ -504,17 +510,34 @@ pub fn grid_image(rows: &[[TrinaryGrid; 3]], tile: usize) -> (usize, usize, Vec<
             let x0 = gap + c * (tile + gap) + (tile - tw) / 2;
             let y0 = gap + r * (tile + gap) + (tile - th) / 2;
             for ty in 0..th {
-                // Image rows go top-down; grid row 0 is the bottom.
-                let gy = gh - 1 - (ty * gh / th).min(gh - 1);
+                // Source rows [ra, rb) counted top-down; grid row 0 is the bottom.
+                let (ra, rb) = (ty * gh / th, ((ty + 1) * gh / th).max(ty * gh / th + 1));
                 for tx in 0..tw {
-                    let gx = (tx * gw / tw).min(gw - 1);
-                    let cell = g.get(gx, gy).copied().unwrap_or(Cell::Unknown);
-                    px[(y0 + ty) * w + x0 + tx] = cell.to_pgm();
+                    let (ca, cb) = (tx * gw / tw, ((tx + 1) * gw / tw).max(tx * gw / tw + 1));
+                    let mut best = Cell::Unknown;
+                    for sy in ra..rb.min(gh) {
+                        for sx in ca..cb.min(gw) {
+                            if let Some(&cell) = g.get(sx, gh - 1 - sy)
+                                && rank(cell) > rank(best)
+                            {
+                                best = cell;
+                            }
+                        }
+                    }
+                    px[(y0 + ty) * w + x0 + tx] = best.to_pgm();
                 }
             }
         }
     }
     (w, h, px)
+}
+
+/// Write a grid as an 8-bit grey PNG in the map_saver palette (top row first), atomically.
+pub fn save_png(path: &Path, g: &TrinaryGrid) -> Result<(), FidError> {
+    write(
+        path,
+        &encode_png(g.width(), g.height(), grid_to_gray(g), path)?,
+    )
 }
 
 fn md_row(label: &str, g: &GroupSummary) -> String {
