@@ -56,7 +56,7 @@ pub fn is_cloud_file(path: &Path) -> bool {
 
 /// KITTI velodyne: little-endian `f32` records `x y z reflectance`.
 pub fn parse_kitti_bin(bytes: &[u8], path: &Path) -> Result<Vec<Point>, CloudError> {
-    if bytes.len() % 16 != 0 {
+    if !bytes.len().is_multiple_of(16) {
         return Err(fmt_err(
             path,
             format!(
