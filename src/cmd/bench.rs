@@ -2,8 +2,8 @@
 //! human summary on stderr and one JSON object on stdout. To add one, add a `What` variant and a
 //! function below.
 use std::path::PathBuf;
-use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::Mutex;
+use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::Instant;
 
 use anyhow::Context;
@@ -16,6 +16,8 @@ use crate::progress;
 pub enum What {
     /// Stream, parse, validate and rasterize every plan of a HouseExpo json.tar.gz (no writing).
     Houseexpo,
+    /// Simulator: scans/s and steps/s per preset, 1 and 2 threads (--input: a plan folder; default the 45 sample plans).
+    Sim,
 }
 
 #[derive(clap::Args)]
@@ -40,12 +42,14 @@ pub struct Args {
 pub fn run(args: Args) -> anyhow::Result<()> {
     match args.what {
         What::Houseexpo => houseexpo(&args),
+        What::Sim => super::bench_sim::run(&args.input, args.limit),
     }
 }
 
 fn houseexpo(args: &Args) -> anyhow::Result<()> {
-    let source = PlanSource::open(&args.input)
-        .with_context(|| "bench houseexpo needs --input (default: ../shared/data/houseexpo-full/json.tar.gz)")?;
+    let source = PlanSource::open(&args.input).with_context(
+        || "bench houseexpo needs --input (default: ../shared/data/houseexpo-full/json.tar.gz)",
+    )?;
     let limit = args.limit.unwrap_or(usize::MAX);
     let threads = rayon::current_num_threads();
 
