@@ -104,6 +104,12 @@ pub struct Cleaner {
 impl Cleaner {
     /// Load `path` (burnpack) with its shapes from the sibling `<stem>.json`.
     pub fn load(path: &Path, dev: &Device) -> Result<Self, GanError> {
+        if !path.is_file() {
+            return Err(GanError::io(
+                path,
+                std::io::Error::new(std::io::ErrorKind::NotFound, "no generator weights here"),
+            ));
+        }
         let json = path.with_extension("json");
         let text = std::fs::read_to_string(&json).map_err(|e| GanError::io(&json, e))?;
         let model: ModelConfig = serde_json::from_str(&text).map_err(|e| GanError::Config {

@@ -116,5 +116,12 @@ fn missing_model_json_is_a_clear_error() {
         .err()
         .unwrap()
         .to_string();
+    assert!(err.contains("nothing.bpk"), "{err}");
+    // Weights without their shapes file: the error names the JSON it needs.
+    std::fs::write(&p, b"x").unwrap();
+    let err = Cleaner::load(&p, &Device::flex())
+        .err()
+        .unwrap()
+        .to_string();
     assert!(err.contains("nothing.json"), "{err}");
 }
