@@ -23,7 +23,9 @@ fn random_data(size: usize, n: usize, seed: u64) -> Dataset {
     let mut img = |i: usize| MapImage {
         name: format!("{i}.png"),
         size,
-        data: (0..size * size).map(|_| r.random_range(-1.0..1.0)).collect(),
+        data: (0..size * size)
+            .map(|_| r.random_range(-1.0..1.0))
+            .collect(),
     };
     Dataset {
         root: PathBuf::new(),
@@ -80,7 +82,11 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         let d = Device::flex();
         let g = Generator::new(&cfg.model, InitType::Xavier, 0.02, &d);
         for side in [256usize, s] {
-            let x = Tensor::<4>::random([1, cfg.model.input_nc, side, side], Distribution::Uniform(-1.0, 1.0), &d);
+            let x = Tensor::<4>::random(
+                [1, cfg.model.input_nc, side, side],
+                Distribution::Uniform(-1.0, 1.0),
+                &d,
+            );
             for _ in 0..2 {
                 let _ = g.forward(x.clone()).into_data();
             }
