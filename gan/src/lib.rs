@@ -19,8 +19,8 @@ pub mod train;
 pub use burn::tensor::Device;
 pub use clean::{CleanOptions, Cleaner};
 pub use config::{GanConfig, InitType, ModelConfig, QsMode};
-pub use nets::{Discriminator, Generator};
 pub use nce::PatchSampleF;
+pub use nets::{Discriminator, Generator};
 pub use train::{StepLosses, Trainer};
 
 use std::path::Path;
