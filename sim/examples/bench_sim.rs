@@ -34,7 +34,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         let t = Instant::now();
         let mut one = Totals::default();
         for (i, p) in plans.iter().enumerate() {
-            one = one.add(bench_plan(p, &cfg, i as u64)?);
+            one = one.merge(bench_plan(p, &cfg, i as u64)?);
         }
         let one_wall = t.elapsed().as_secs_f64();
         let next = AtomicUsize::new(0);

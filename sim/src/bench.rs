@@ -60,7 +60,7 @@ pub struct Totals {
 }
 
 impl Totals {
-    pub fn add(mut self, o: Totals) -> Totals {
+    pub fn merge(mut self, o: Totals) -> Totals {
         self.scans += o.scans;
         self.scan_s += o.scan_s;
         self.cast_s += o.cast_s;

@@ -595,8 +595,8 @@ impl Simulator {
         }
         let plan_free = self.world.plan_free();
         self.ef_map.insert_scan([t.x, t.y], &ends, &hits, plan_free);
-        if with_err {
-            if let Some(m) = self.err_map.as_mut() {
+        if with_err && let Some(m) = self.err_map.as_mut() {
+            {
                 if err_origins_shift.iter().all(|&s| s == 0.0) {
                     m.insert_scan([sp.x, sp.y], &err_ends, &err_hits, plan_free);
                 } else {

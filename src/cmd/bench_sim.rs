@@ -44,7 +44,7 @@ pub fn run(input: &Path, limit: Option<usize>) -> anyhow::Result<()> {
         let mut one = Totals::default();
         let t = Instant::now();
         for (i, plan) in plans.iter().enumerate() {
-            one = one.add(bench_plan(plan, &cfg, i as u64)?);
+            one = one.merge(bench_plan(plan, &cfg, i as u64)?);
             pb.inc(1);
         }
         let one_wall = t.elapsed().as_secs_f64();
@@ -60,7 +60,7 @@ pub fn run(input: &Path, limit: Option<usize>) -> anyhow::Result<()> {
                 .collect()
         });
         let two_wall = t.elapsed().as_secs_f64();
-        let two = two?.into_iter().fold(Totals::default(), Totals::add);
+        let two = two?.into_iter().fold(Totals::default(), Totals::merge);
         let scale = one_wall / two_wall;
         let scans_s = one.scans as f64 / one.scan_s;
         let cast_s = one.scans as f64 / one.cast_s;
