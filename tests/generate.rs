@@ -48,7 +48,10 @@ fn generate_cli_writes_a_resumable_dataset() {
     // Re-running finds everything done.
     let o = run();
     let err = String::from_utf8_lossy(&o.stderr);
-    assert!(o.status.success() && err.contains("0 made") && err.contains("4 already there"), "{err}");
+    assert!(
+        o.status.success() && err.contains("0 made") && err.contains("4 already there"),
+        "{err}"
+    );
 
     let bad = Command::new(env!("CARGO_BIN_EXE_ganslam"))
         .args(["generate", "--plans", "houseexpo/samples", "--out"])

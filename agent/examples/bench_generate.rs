@@ -22,11 +22,25 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let workers: usize = a[4].parse()?;
     let out = PathBuf::from(&a[5]);
     let t0 = Instant::now();
-    let (jobs, failures) = select_plans(Path::new(&a[2]), houseexpo::Split::All, Some(limit), cfg.config.test_fraction)?;
+    let (jobs, failures) = select_plans(
+        Path::new(&a[2]),
+        houseexpo::Split::All,
+        Some(limit),
+        cfg.config.test_fraction,
+    )?;
     let load_s = t0.elapsed().as_secs_f64();
     let c0 = cpu_seconds();
     let t1 = Instant::now();
-    let s = generate(&cfg, &jobs, failures, &RunOptions { out, workers: Some(workers) }, &|_| {})?;
+    let s = generate(
+        &cfg,
+        &jobs,
+        failures,
+        &RunOptions {
+            out,
+            workers: Some(workers),
+        },
+        &|_| {},
+    )?;
     let wall = t1.elapsed().as_secs_f64();
     let cpu = cpu_seconds() - c0;
     let per_pair_cpu = cpu / s.made.max(1) as f64;
@@ -44,7 +58,10 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         load_s
     );
     for (p, st) in &s.per_policy {
-        println!("  {p}: mean coverage {:.3}, mean steps {:.0}", st.mean_coverage, st.mean_steps);
+        println!(
+            "  {p}: mean coverage {:.3}, mean steps {:.0}",
+            st.mean_coverage, st.mean_steps
+        );
     }
     println!(
         "extrapolation: 33,697 pairs at {:.3} core·s/pair = {:.2} h on 2 cores (ideal scaling)",

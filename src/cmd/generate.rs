@@ -38,11 +38,21 @@ pub struct Args {
 }
 
 pub fn run(args: Args) -> anyhow::Result<()> {
-    let resolved = GenerateConfig::load(&args.config).with_context(|| format!("loading config {}", args.config.display()))?;
+    let resolved = GenerateConfig::load(&args.config)
+        .with_context(|| format!("loading config {}", args.config.display()))?;
     let t0 = Instant::now();
-    let (jobs, failures) = select_plans(&args.plans, args.split, args.limit, resolved.config.test_fraction)?;
+    let (jobs, failures) = select_plans(
+        &args.plans,
+        args.split,
+        args.limit,
+        resolved.config.test_fraction,
+    )?;
     if jobs.is_empty() {
-        anyhow::bail!("{}: no plans in split {:?}", args.plans.display(), args.split);
+        anyhow::bail!(
+            "{}: no plans in split {:?}",
+            args.plans.display(),
+            args.split
+        );
     }
     let n_agents = resolved.config.agents.len();
     eprintln!(
@@ -81,16 +91,24 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         );
     }
     if !summary.failures.is_empty() {
-        eprintln!("{} failures (listed in summary.json), first ones:", summary.failures.len());
+        eprintln!(
+            "{} failures (listed in summary.json), first ones:",
+            summary.failures.len()
+        );
         for f in summary.failures.iter().take(5) {
             eprintln!("  {} agent {:?}: {}", f.plan, f.agent, f.error);
         }
     }
     if let Some(sheet) = &args.sheet {
         let done = read_manifest(&args.out)?;
-        let picked: Vec<_> = done.values().map(|l| &l.record).take(args.sheet_pairs).collect();
+        let picked: Vec<_> = done
+            .values()
+            .map(|l| &l.record)
+            .take(args.sheet_pairs)
+            .collect();
         let png = pairs_sheet(&args.out, &picked, resolved.config.augment.size)?;
-        ogm::io::write_atomic(sheet, &png).with_context(|| format!("writing {}", sheet.display()))?;
+        ogm::io::write_atomic(sheet, &png)
+            .with_context(|| format!("writing {}", sheet.display()))?;
         eprintln!("wrote {} ({} pairs)", sheet.display(), picked.len());
     }
     Ok(())
