@@ -44,7 +44,10 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         ..RasterOptions::default()
     };
     if !(opts.resolution.is_finite() && opts.resolution > 0.0) {
-        bail!("--resolution {}: expected a positive number of metres per cell", args.resolution);
+        bail!(
+            "--resolution {}: expected a positive number of metres per cell",
+            args.resolution
+        );
     }
     let source = PlanSource::open(&args.input)?.with_split(args.split)?;
     std::fs::create_dir_all(&args.out)
@@ -68,9 +71,9 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         })
         .par_bridge()
         .map(|item| {
-            let result = item.map_err(anyhow::Error::from).and_then(|raw| {
-                render_one(&raw, &opts, &args).with_context(|| raw.origin.clone())
-            });
+            let result = item
+                .map_err(anyhow::Error::from)
+                .and_then(|raw| render_one(&raw, &opts, &args).with_context(|| raw.origin.clone()));
             pb.inc(1);
             match result {
                 Ok(n) => n,
