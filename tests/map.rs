@@ -24,13 +24,37 @@ fn map_bundled_intel_piece_and_load_the_result() {
         .arg("80")
         .output()
         .unwrap();
-    assert!(st.status.success(), "{}", String::from_utf8_lossy(&st.stderr));
-    for f in ["map.yaml", "map.pgm", "map.png", "trajectory.csv", "trajectory.tum", "report.json"] {
+    assert!(
+        st.status.success(),
+        "{}",
+        String::from_utf8_lossy(&st.stderr)
+    );
+    for f in [
+        "map.yaml",
+        "map.pgm",
+        "map.png",
+        "trajectory.csv",
+        "trajectory.tum",
+        "report.json",
+    ] {
         assert!(out.join(f).exists(), "{f} missing");
     }
+    let info = ganslam()
+        .arg("info")
+        .arg(out.join("map.yaml"))
+        .output()
+        .unwrap();
+    assert!(
+        info.status.success(),
+        "{}",
+        String::from_utf8_lossy(&info.stderr)
+    );
     let map = ogm::io::load_map(out.join("map.yaml")).unwrap();
     let (unknown, free, occupied) = map.counts();
-    assert!(free > 20 * occupied / 10 && occupied > 1000, "{unknown} {free} {occupied}");
+    assert!(
+        free > 20 * occupied / 10 && occupied > 1000,
+        "{unknown} {free} {occupied}"
+    );
     // The trajectory has one pose per accepted scan and scores against the log's own poses.
     let st = ganslam()
         .args(["eval-slam", "--json", "--trajectory"])
@@ -39,7 +63,11 @@ fn map_bundled_intel_piece_and_load_the_result() {
         .arg(root.join("slam/data/intel_head150.gfs.log"))
         .output()
         .unwrap();
-    assert!(st.status.success(), "{}", String::from_utf8_lossy(&st.stderr));
+    assert!(
+        st.status.success(),
+        "{}",
+        String::from_utf8_lossy(&st.stderr)
+    );
     let v: serde_json::Value = serde_json::from_slice(&st.stdout).unwrap();
     let rmse = v["ate"]["rmse"].as_f64().unwrap();
     assert!(v["ate"]["pairs"].as_u64().unwrap() >= 70);

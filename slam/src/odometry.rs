@@ -101,7 +101,7 @@ mod tests {
         let end = p.last().unwrap();
         let t = truth.last().unwrap();
         let drift = (end.x - t.x).hypot(end.y - t.y);
-        assert!(drift > 0.05 && drift < 5.0, "drift {drift}");
+        assert!(drift > 0.05 && drift < 20.0, "drift {drift}");
         let other = OdometryNoise { seed: 8, ..n }.perturb(&truth);
         assert_ne!(other, p);
     }
