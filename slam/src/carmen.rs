@@ -337,14 +337,14 @@ mod tests {
 
     #[test]
     fn rlaser_kept_only_when_asked() {
-        let line = "RLASER 4 1 2 3 4 0 0 3.14 0 0 3.14 7.5 h 7.5";
+        let line = "RLASER 4 1 2 3 4 0 0 3.0 0 0 3.0 7.5 h 7.5";
         assert_eq!(parse(line).unwrap().scans.len(), 0);
         let opts = ReadOptions {
             rear_laser: true,
             ..Default::default()
         };
         let log = parse_log(line.as_bytes(), Path::new("x"), &opts).unwrap();
-        assert_eq!(log.scans[0].odom.yaw, 3.14);
+        assert_eq!(log.scans[0].odom.yaw, 3.0);
         assert_eq!(log.scans[0].ranges, vec![1.0, 2.0, 3.0, 4.0]);
     }
 
@@ -352,7 +352,7 @@ mod tests {
     fn odom_and_rawlaser_takes_latest_odom() {
         let text = "ODOM 1 2 0.5 0 0 0 10.0 h 10.0\n\
                     ODOM 1.5 2 0.5 0.1 0 0 10.5 h 10.5\n\
-                    RAWLASER1 0 -1.5708 3.14159 0.785398 30 0.1 0 5 1 2 3 4 5 2 9 9 10.6 h 10.6\n";
+                    RAWLASER1 0 -1.5 3.0 0.75 30 0.1 0 5 1 2 3 4 5 2 9 9 10.6 h 10.6\n";
         let log = parse(text).unwrap();
         assert_eq!(log.odometry.len(), 2);
         assert_eq!(log.odometry[1], (10.5, Pose2::new(1.5, 2.0, 0.5)));
@@ -360,7 +360,7 @@ mod tests {
         assert_eq!(s.odom, Pose2::new(1.5, 2.0, 0.5));
         assert_eq!(s.timestamp, 10.6);
         assert_eq!(s.range_max, 30.0);
-        assert!((s.angle(4) - (-1.5708 + 4.0 * 0.785398)).abs() < 1e-12);
+        assert!((s.angle(4) - (-1.5 + 4.0 * 0.75)).abs() < 1e-12);
     }
 
     #[test]

@@ -197,7 +197,7 @@ impl MapperConfig {
         if self.num_range_data == 0 {
             return bad("num_range_data", "at least 1");
         }
-        if !(self.max_range > self.min_range) {
+        if self.max_range.is_nan() || self.max_range <= self.min_range {
             return bad("max_range", "greater than min_range");
         }
         Ok(())
@@ -556,7 +556,7 @@ impl Mapper2d {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::matcher::tests::cast;
+    use crate::matcher::tests::{Walls, cast};
 
     /// A square ring corridor: outer 16 m × 16 m, inner block 10 m × 10 m, plus a few
     /// obstacles so places are distinguishable.
@@ -579,7 +579,7 @@ mod tests {
         w
     }
 
-    fn scan_at(walls: &[((f64, f64), (f64, f64))], truth: &Pose2, t: f64) -> LaserScan {
+    fn scan_at(walls: &Walls, truth: &Pose2, t: f64) -> LaserScan {
         let pts = cast(walls, truth, 360);
         let mut ranges = vec![81.83f32; 360];
         for (x, y) in pts.hits {

@@ -1,6 +1,8 @@
 //! Scan-to-grid matching: Cartographer's real-time correlative search (exhaustive over a small
 //! window around the prior, §8.4 of slam_anchors.md) and the continuous refinement of its Ceres
 //! scan matcher (Gauss–Newton on the bilinearly interpolated probability grid, tied to the prior).
+// 3×3 matrix code reads best with explicit indices.
+#![allow(clippy::needless_range_loop)]
 use ogm::{Pose2, wrap_angle};
 use serde::{Deserialize, Serialize};
 
@@ -269,8 +271,10 @@ pub(crate) mod tests {
     use crate::submap::{ScanPoints, Submap};
     use ogm::LogOddsParams;
 
+    pub type Walls = [((f64, f64), (f64, f64))];
+
     /// A tiny ray caster against wall segments: the test's stand-in for a simulated laser.
-    pub fn cast(walls: &[((f64, f64), (f64, f64))], pose: &Pose2, beams: usize) -> ScanPoints {
+    pub fn cast(walls: &Walls, pose: &Pose2, beams: usize) -> ScanPoints {
         let mut pts = ScanPoints::default();
         for i in 0..beams {
             let a = -std::f64::consts::PI + i as f64 * std::f64::consts::TAU / beams as f64;

@@ -5,6 +5,8 @@
 //!
 //! Edge error (g2o's `EDGE_SE2`): with `Z = i_from_j` measured,
 //! `e_t = R_Z^T (R_i^T (t_j − t_i) − t_Z)`, `e_θ = wrap(θ_j − θ_i − θ_Z)`, cost `eᵀ Ω e`.
+// 3×3 matrix code reads best with explicit indices.
+#![allow(clippy::needless_range_loop)]
 use std::path::{Path, PathBuf};
 
 use ogm::{Pose2, wrap_angle};
