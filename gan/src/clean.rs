@@ -173,7 +173,7 @@ impl Cleaner {
                 let s = self.model.size;
                 let small = resize(&img, w, h, s, s);
                 let y = self.translate(&small);
-                resize(&y, s, s, w, h)
+                resize_classes(&y, s, s, w, h)
             }
             Mode::Tiled => self.tiled(&img, w, h, opts.overlap),
         };
@@ -227,5 +227,58 @@ impl Cleaner {
             .zip(&wsum)
             .map(|(a, ws)| if *ws > 0.0 { a / ws } else { 0.0 })
             .collect()
+    }
+}
+
+/// Resize a generator output (free +1, occupied −1, unknown 0) class by class: each class's
+/// membership (`max(y, 0)`, `max(−y, 0)`, `1 − |y|`) is resized and the strongest class wins.
+/// Resizing the signed value itself would pass through 0 between a wall and free space and
+/// leave a band of unknown cells along every wall.
+pub fn resize_classes(y: &[f32], sw: usize, sh: usize, dw: usize, dh: usize) -> Vec<f32> {
+    let free: Vec<f32> = y.iter().map(|v| v.clamp(0.0, 1.0)).collect();
+    let occ: Vec<f32> = y.iter().map(|v| (-v).clamp(0.0, 1.0)).collect();
+    let unk: Vec<f32> = y.iter().map(|v| 1.0 - v.abs().min(1.0)).collect();
+    let (free, occ, unk) = (
+        resize(&free, sw, sh, dw, dh),
+        resize(&occ, sw, sh, dw, dh),
+        resize(&unk, sw, sh, dw, dh),
+    );
+    free.iter()
+        .zip(&occ)
+        .zip(&unk)
+        .map(|((&f, &o), &u)| {
+            if u >= f && u >= o {
+                0.0
+            } else if f >= o {
+                1.0
+            } else {
+                -1.0
+            }
+        })
+        .collect()
+}
+
+#[cfg(test)]
+mod resize_tests {
+    use super::resize_classes;
+
+    #[test]
+    fn upsampled_wall_keeps_free_next_to_occupied() {
+        // A 4-cell row: free, free, wall, free → 16 cells.
+        let y = [1.0, 1.0, -1.0, 1.0];
+        let up = resize_classes(&y, 4, 1, 16, 1);
+        assert!(up.iter().all(|v| *v == 1.0 || *v == -1.0), "{up:?}");
+        assert!(up.iter().any(|v| *v == -1.0));
+        // Every occupied run touches a free cell: no unknown band.
+        for (i, v) in up.iter().enumerate() {
+            if *v == -1.0 {
+                let l = i.checked_sub(1).map(|j| up[j]);
+                let r = up.get(i + 1).copied();
+                assert!(l == Some(1.0) || r == Some(1.0) || l == Some(-1.0) || r == Some(-1.0));
+            }
+        }
+        // Unknown stays unknown where the generator says so.
+        let up = resize_classes(&[0.0, 0.0], 2, 1, 4, 1);
+        assert_eq!(up, vec![0.0; 4]);
     }
 }
