@@ -21,7 +21,7 @@ fn map_bundled_intel_piece_and_load_the_result() {
         .arg(&out)
         .arg("--add-odometry-noise")
         .arg("--limit")
-        .arg("80")
+        .arg("150")
         .output()
         .unwrap();
     assert!(
@@ -71,7 +71,21 @@ fn map_bundled_intel_piece_and_load_the_result() {
     let v: serde_json::Value = serde_json::from_slice(&st.stdout).unwrap();
     let rmse = v["ate"]["rmse"].as_f64().unwrap();
     assert!(v["ate"]["pairs"].as_u64().unwrap() >= 70);
-    assert!(rmse < 0.5, "ATE {rmse} m against the corrected poses");
+    // The mapper must beat the noisy odometry it was given (carmen.json's noise model, seed 7).
+    let log = slam::read_log(
+        &root.join("slam/data/intel_head150.gfs.log"),
+        &slam::ReadOptions::default(),
+    )
+    .unwrap();
+    let truth: Vec<_> = log.scans.iter().take(150).map(|s| s.odom).collect();
+    let cfg = slam::MapperConfig::load(&root.join("configs/slam/carmen.json")).unwrap();
+    let noisy = cfg.odometry_noise.perturb(&truth);
+    let stamps = log.scans.iter().map(|s| s.timestamp);
+    let odom = slam::Trajectory::new(stamps.clone().zip(noisy).collect());
+    let reference = slam::Trajectory::new(stamps.zip(truth).collect());
+    let odom_rmse = slam::metrics::ate(&odom, &reference, 1e-6).unwrap().rmse;
+    eprintln!("ATE mapper {rmse} m, noisy odometry {odom_rmse} m");
+    assert!(rmse < odom_rmse, "ATE {rmse} m vs odometry {odom_rmse} m");
 }
 
 #[test]

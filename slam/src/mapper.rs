@@ -87,6 +87,10 @@ pub struct MapperConfig {
     pub miss_probability: f64,
     pub min_probability: f64,
     pub max_probability: f64,
+    /// Miss probability of the final rendered map only (submaps keep `miss_probability`):
+    /// with Cartographer's 0.49 a cell needs 36 misses to export as free, which sparse logs
+    /// never reach; 0.4 (RTAB-Map, Hector) needs 4.
+    pub render_miss_probability: f64,
     pub motion_filter: MotionFilter,
     /// Scans per submap before the next one starts (each submap ends with twice this many).
     pub num_range_data: usize,
@@ -123,6 +127,7 @@ impl Default for MapperConfig {
             miss_probability: 0.49,
             min_probability: 0.1,
             max_probability: 0.9,
+            render_miss_probability: 0.4,
             motion_filter: MotionFilter::default(),
             num_range_data: 90,
             use_correlative_matching: true,
@@ -193,6 +198,9 @@ impl MapperConfig {
             && self.max_probability < 1.0)
         {
             return bad("min_probability/max_probability", "0 < min < max < 1");
+        }
+        if !(self.render_miss_probability > 0.0 && self.render_miss_probability < 0.5) {
+            return bad("render_miss_probability", "0 < p < 0.5");
         }
         if self.num_range_data == 0 {
             return bad("num_range_data", "at least 1");
@@ -537,7 +545,11 @@ impl Mapper2d {
             hi = (0.0, 0.0);
         }
         let meta = meta_covering(lo, hi, 1.0, self.cfg.resolution);
-        let mut grid = LogOddsGrid::new(meta, self.cfg.logodds());
+        let params = LogOddsParams {
+            p_miss: self.cfg.render_miss_probability,
+            ..self.cfg.logodds()
+        };
+        let mut grid = LogOddsGrid::new(meta, params);
         for n in &self.nodes {
             insert_points(&mut grid, &n.global, &n.points);
         }
