@@ -21,17 +21,25 @@ enum Command {
     // Subcommands are registered here, one line each.
     #[command(about = "The whole pipeline at small scale on the bundled data → DIR/report.md")]
     Demo(cmd::demo::Args),
-    #[command(about = "Generate the paired erroneous/clean map dataset (trainA/trainB/testA/testB/pairedB)")]
+    #[command(
+        about = "Generate the paired erroneous/clean map dataset (trainA/trainB/testA/testB/pairedB)"
+    )]
     Generate(cmd::generate::Args),
-    #[command(about = "Rasterize HouseExpo plans (file, folder or json.tar.gz) into map_server maps")]
+    #[command(
+        about = "Rasterize HouseExpo plans (file, folder or json.tar.gz) into map_server maps"
+    )]
     Render(cmd::render::Args),
-    #[command(about = "Describe a map_server map (YAML, or a bare image with --resolution): size, geometry, cell counts")]
+    #[command(
+        about = "Describe a map_server map (YAML, or a bare image with --resolution): size, geometry, cell counts"
+    )]
     Info(cmd::info::Args),
     /// Map a 2-D laser log (CARMEN): raw and cleaned map, trajectory.
     Map(cmd::map::Args),
     /// SLAM accuracy: Kümmerle relations error and ATE.
     EvalSlam(cmd::eval_slam::Args),
-    #[command(about = "Simulate one exploration episode on a plan: erroneous, error-free and clean maps, trajectories, preview")]
+    #[command(
+        about = "Simulate one exploration episode on a plan: erroneous, error-free and clean maps, trajectories, preview"
+    )]
     Simulate(cmd::simulate::Args),
     #[command(about = "Speed benchmarks: --what houseexpo")]
     Bench(cmd::bench::Args),
@@ -39,7 +47,9 @@ enum Command {
     Train(cmd::train::Args),
     #[command(about = "Clean a map with a trained generator (the paper's pipeline, or --tiled)")]
     Clean(cmd::clean::Args),
-    #[command(about = "Score a generator (or --baseline inputs): FID/fd_random_inception and IoUs vs pairedB")]
+    #[command(
+        about = "Score a generator (or --baseline inputs): FID/fd_random_inception and IoUs vs pairedB"
+    )]
     Eval(cmd::eval::Args),
 }
 

@@ -21,7 +21,12 @@ fn info_reports_the_rendered_counts_and_geometry() {
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
 
     let yaml = out.path().join("1f99717550c31ae321ca2313edceedcc.yaml");
-    let o = Command::new(BIN).arg("info").arg(&yaml).arg("--json").output().unwrap();
+    let o = Command::new(BIN)
+        .arg("info")
+        .arg(&yaml)
+        .arg("--json")
+        .output()
+        .unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
 
@@ -59,5 +64,8 @@ fn info_names_a_missing_image() {
     let o = Command::new(BIN).arg("info").arg(&yaml).output().unwrap();
     assert!(!o.status.success());
     let err = String::from_utf8_lossy(&o.stderr);
-    assert!(err.contains("gone.pgm") && err.contains("map.yaml"), "{err}");
+    assert!(
+        err.contains("gone.pgm") && err.contains("map.yaml"),
+        "{err}"
+    );
 }

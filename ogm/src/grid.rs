@@ -43,7 +43,11 @@ impl Pose2 {
 pub fn wrap_angle(a: f64) -> f64 {
     let tau = std::f64::consts::TAU;
     let w = (a + std::f64::consts::PI).rem_euclid(tau) - std::f64::consts::PI;
-    if w >= std::f64::consts::PI { w - tau } else { w }
+    if w >= std::f64::consts::PI {
+        w - tau
+    } else {
+        w
+    }
 }
 
 /// Geometry of a grid, as map_server's YAML: size in cells, metres per cell, and the pose of the
@@ -235,7 +239,10 @@ impl<T> Grid<T> {
     /// Iterate over `((ix, iy), &value)`.
     pub fn iter_cells(&self) -> impl Iterator<Item = ((usize, usize), &T)> {
         let w = self.meta.width;
-        self.data.iter().enumerate().map(move |(i, v)| ((i % w, i / w), v))
+        self.data
+            .iter()
+            .enumerate()
+            .map(move |(i, v)| ((i % w, i / w), v))
     }
 
     /// Rows from the top (image order), each `width` long.
@@ -288,7 +295,9 @@ mod tests {
         let back = a.inverse().compose(&ab);
         assert!((back.x - b.x).abs() < 1e-12 && (back.y - b.y).abs() < 1e-12);
         assert!((back.yaw - b.yaw).abs() < 1e-12);
-        assert!((wrap_angle(3.5 * std::f64::consts::PI) + 0.5 * std::f64::consts::PI).abs() < 1e-12);
+        assert!(
+            (wrap_angle(3.5 * std::f64::consts::PI) + 0.5 * std::f64::consts::PI).abs() < 1e-12
+        );
     }
 
     #[test]
@@ -306,6 +315,9 @@ mod tests {
         let meta = GridMeta::new(4, 1, 1.0, Pose2::default());
         let g = Grid::from_vec(meta, vec![0.1, 0.65, 0.9, f32::NAN]).unwrap();
         let t = g.to_trinary(&Thresholds::default());
-        assert_eq!(t.data(), &[Cell::Free, Cell::Unknown, Cell::Occupied, Cell::Unknown]);
+        assert_eq!(
+            t.data(),
+            &[Cell::Free, Cell::Unknown, Cell::Occupied, Cell::Unknown]
+        );
     }
 }

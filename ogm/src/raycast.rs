@@ -8,8 +8,16 @@ pub fn ray_cells(x0: f64, y0: f64, x1: f64, y1: f64) -> RayCells {
     let (dx, dy) = (x1 - x0, y1 - y0);
     let step_x = if dx > 0.0 { 1 } else { -1 };
     let step_y = if dy > 0.0 { 1 } else { -1 };
-    let t_delta_x = if dx != 0.0 { (1.0 / dx).abs() } else { f64::INFINITY };
-    let t_delta_y = if dy != 0.0 { (1.0 / dy).abs() } else { f64::INFINITY };
+    let t_delta_x = if dx != 0.0 {
+        (1.0 / dx).abs()
+    } else {
+        f64::INFINITY
+    };
+    let t_delta_y = if dy != 0.0 {
+        (1.0 / dy).abs()
+    } else {
+        f64::INFINITY
+    };
     let t_max_x = if dx > 0.0 {
         (ix as f64 + 1.0 - x0) / dx
     } else if dx < 0.0 {

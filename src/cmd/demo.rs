@@ -38,7 +38,10 @@ pub struct Args {
 }
 
 /// Parse a subcommand's `Args` from words, exactly as the CLI would.
-fn parse<A: clap::Args + FromArgMatches>(name: &'static str, words: &[String]) -> anyhow::Result<A> {
+fn parse<A: clap::Args + FromArgMatches>(
+    name: &'static str,
+    words: &[String],
+) -> anyhow::Result<A> {
     let cmd = A::augment_args(clap::Command::new(name));
     let matches = cmd
         .try_get_matches_from(std::iter::once(name.to_string()).chain(words.iter().cloned()))
@@ -105,10 +108,11 @@ fn embed_markdown(path: &Path, rel_prefix: &str) -> Option<String> {
             line.to_string()
         };
         // Image links inside the embedded report are relative to its own folder.
-        out.push_str(&line.replace("](", &format!("]({rel_prefix}/")).replace(
-            &format!("]({rel_prefix}/http"),
-            "](http",
-        ));
+        out.push_str(
+            &line
+                .replace("](", &format!("]({rel_prefix}/"))
+                .replace(&format!("]({rel_prefix}/http"), "](http"),
+        );
         out.push('\n');
     }
     Some(out)
@@ -194,8 +198,18 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             &mut stages,
             "eval",
             words(&[
-                &"--model", &args.model, &"--data", &data_dir, &"--split", &split, &"--n",
-                &"200", &"--out", &eval_dir, &"--seed", &seed,
+                &"--model",
+                &args.model,
+                &"--data",
+                &data_dir,
+                &"--split",
+                &split,
+                &"--n",
+                &"200",
+                &"--out",
+                &eval_dir,
+                &"--seed",
+                &seed,
             ]),
             super::eval::run,
         );
@@ -203,8 +217,17 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             &mut stages,
             "eval",
             words(&[
-                &"--baseline", &"--data", &data_dir, &"--split", &split, &"--n", &"200",
-                &"--out", &base_dir, &"--seed", &seed,
+                &"--baseline",
+                &"--data",
+                &data_dir,
+                &"--split",
+                &split,
+                &"--n",
+                &"200",
+                &"--out",
+                &base_dir,
+                &"--seed",
+                &seed,
             ]),
             super::eval::run,
         );
@@ -277,7 +300,10 @@ fn report_markdown(args: &Args, stages: &[Stage], total: f64) -> String {
         "The whole pipeline at small scale on the bundled data (seed {}), {:.1} s in total.\n",
         args.seed, total
     );
-    let _ = writeln!(md, "| stage | command | time (s) | outcome |\n|---|---|---:|---|");
+    let _ = writeln!(
+        md,
+        "| stage | command | time (s) | outcome |\n|---|---|---:|---|"
+    );
     for s in stages {
         let outcome = match &s.outcome {
             Ok(()) => "ok".to_string(),
@@ -322,11 +348,17 @@ fn report_markdown(args: &Args, stages: &[Stage], total: f64) -> String {
         count_files(&d.join("pairedB"), "png"),
     );
     if out.join("pairs.png").exists() {
-        let _ = writeln!(md, "\nErroneous map | paired clean map:\n\n![pairs](pairs.png)");
+        let _ = writeln!(
+            md,
+            "\nErroneous map | paired clean map:\n\n![pairs](pairs.png)"
+        );
     }
 
     let _ = writeln!(md, "\n## 4. Cleaning with the shipped generator (`eval`)\n");
-    for (dir, title) in [("eval", "Generator outputs"), ("eval-baseline", "Uncleaned inputs (baseline)")] {
+    for (dir, title) in [
+        ("eval", "Generator outputs"),
+        ("eval-baseline", "Uncleaned inputs (baseline)"),
+    ] {
         if let Some(body) = embed_markdown(&out.join(dir).join("report.md"), dir) {
             let _ = writeln!(md, "### {title}\n\n{body}");
         }
