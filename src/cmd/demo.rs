@@ -4,7 +4,7 @@
 //! 1. `render` the bundled HouseExpo plans (clean floor plans),
 //! 2. `simulate` one exploration episode with the paper's five SLAM errors,
 //! 3. `generate` erroneous/clean pairs with exploration agents,
-//! 4. `eval` the shipped generator on those pairs (and `--baseline`, the inputs themselves),
+//! 4. `eval` the shipped generator on the held-out pairs (inputs and outputs scored alike),
 //! 5. `map` the bundled Intel laser-log piece, cleaning the map with the shipped generator,
 //!
 //! then writes `DIR/report.md` with each stage's outcome, timings, tables and pictures.
@@ -192,7 +192,6 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         "train"
     };
     let eval_dir = out.join("eval");
-    let base_dir = out.join("eval-baseline");
     if generated {
         run_stage(
             &mut stages,
@@ -208,24 +207,6 @@ pub fn run(args: Args) -> anyhow::Result<()> {
                 &"200",
                 &"--out",
                 &eval_dir,
-                &"--seed",
-                &seed,
-            ]),
-            super::eval::run,
-        );
-        run_stage(
-            &mut stages,
-            "eval",
-            words(&[
-                &"--baseline",
-                &"--data",
-                &data_dir,
-                &"--split",
-                &split,
-                &"--n",
-                &"200",
-                &"--out",
-                &base_dir,
                 &"--seed",
                 &seed,
             ]),
@@ -355,13 +336,8 @@ fn report_markdown(args: &Args, stages: &[Stage], total: f64) -> String {
     }
 
     let _ = writeln!(md, "\n## 4. Cleaning with the shipped generator (`eval`)\n");
-    for (dir, title) in [
-        ("eval", "Generator outputs"),
-        ("eval-baseline", "Uncleaned inputs (baseline)"),
-    ] {
-        if let Some(body) = embed_markdown(&out.join(dir).join("report.md"), dir) {
-            let _ = writeln!(md, "### {title}\n\n{body}");
-        }
+    if let Some(body) = embed_markdown(&out.join("eval/report.md"), "eval") {
+        let _ = writeln!(md, "{body}");
     }
 
     let _ = writeln!(md, "\n## 5. Mapping the bundled Intel laser log (`map`)\n");
@@ -374,8 +350,8 @@ fn report_markdown(args: &Args, stages: &[Stage], total: f64) -> String {
             let _ = writeln!(md, "![{caption}](map/{file})\n");
         }
     }
-    if let Some(body) = embed_markdown(&map_dir.join("summary.md"), "map") {
-        let _ = writeln!(md, "{body}");
+    if let Some(summary) = map_summary(&map_dir.join("report.json")) {
+        let _ = writeln!(md, "{summary}");
     }
     md
 }
@@ -389,4 +365,30 @@ fn first_file(dir: &Path, ext: &str) -> Option<String> {
         .collect();
     names.sort();
     names.into_iter().next()
+}
+
+/// The mapper's `report.json` as a small table.
+fn map_summary(path: &Path) -> Option<String> {
+    let v: serde_json::Value = serde_json::from_slice(&std::fs::read(path).ok()?).ok()?;
+    let mut md = String::from("| quantity | value |\n|---|---|\n");
+    for (key, label) in [
+        ("scans", "scans"),
+        ("nodes", "trajectory nodes"),
+        ("submaps", "submaps"),
+        ("loop_searches", "loop-closure searches"),
+        ("loop_constraints", "loop-closure constraints"),
+        ("log_duration_s", "log duration (s)"),
+        ("processing_s", "processing time (s)"),
+        ("realtime_factor", "× real time"),
+    ] {
+        if let Some(x) = v.get(key).and_then(serde_json::Value::as_f64) {
+            let value = if x.fract() == 0.0 {
+                format!("{x:.0}")
+            } else {
+                format!("{x:.2}")
+            };
+            let _ = writeln!(md, "| {label} | {value} |");
+        }
+    }
+    Some(md)
 }

@@ -1,0 +1,43 @@
+//! `ganslam demo` end to end on the bundled data: every stage succeeds, and the report links
+//! pictures and tables that exist.
+use std::process::Command;
+
+const BIN: &str = env!("CARGO_BIN_EXE_ganslam");
+
+#[test]
+fn demo_runs_every_stage_and_writes_the_report() {
+    let out = tempfile::tempdir().unwrap();
+    let o = Command::new(BIN)
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .args(["demo", "--limit", "4", "--out"])
+        .arg(out.path())
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.success(), "{stderr}");
+
+    let report = std::fs::read_to_string(out.path().join("report.md")).unwrap();
+    for stage in ["render", "simulate", "generate", "eval", "map"] {
+        let row = report
+            .lines()
+            .find(|l| l.starts_with(&format!("| {stage} |")))
+            .unwrap_or_else(|| panic!("no row for {stage}:\n{report}"));
+        assert!(row.ends_with("| ok |"), "{row}");
+    }
+    // Every picture the report shows is there.
+    let mut pictures = 0;
+    for part in report.split("](").skip(1) {
+        let link = &part[..part.find(')').unwrap()];
+        if link.ends_with(".png") {
+            assert!(out.path().join(link).is_file(), "missing {link}");
+            pictures += 1;
+        }
+    }
+    assert!(pictures >= 6, "{pictures} pictures in\n{report}");
+    assert!(report.contains("fd_random_inception"), "{report}");
+    assert!(report.contains("× real time"), "{report}");
+    // The cleaned map is a map_server map holding only trinary values.
+    let clean = ogm::io::load_map(out.path().join("map/map_clean.yaml")).unwrap();
+    let (_, free, occupied) = clean.to_trinary().counts();
+    assert!(free > 0 && occupied > 0);
+}
