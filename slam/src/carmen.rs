@@ -14,7 +14,7 @@
 //! The scan's `odom` is the *laser* pose of the line (CARMEN writes the laser pose first); logs
 //! whose laser sits off the robot centre keep that offset in the pose, which SLAM does not need.
 use std::io::{BufRead, BufReader, Read};
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 use ogm::Pose2;
 
@@ -46,20 +46,8 @@ impl LaserScan {
 }
 
 /// Where in the file something went wrong.
-#[derive(Debug, thiserror::Error)]
-pub enum CarmenError {
-    #[error("{path}: cannot read: {source}")]
-    Io {
-        path: PathBuf,
-        source: std::io::Error,
-    },
-    #[error("{path}:{line}: {message}")]
-    Line {
-        path: PathBuf,
-        line: usize,
-        message: String,
-    },
-}
+/// Reading this text format: the shared file error (I/O, or a line that does not parse).
+pub type CarmenError = crate::FileError;
 
 /// Reader options.
 #[derive(Clone, Copy, Debug, PartialEq)]

@@ -7,26 +7,14 @@
 //! `e_t = R_Z^T (R_i^T (t_j − t_i) − t_Z)`, `e_θ = wrap(θ_j − θ_i − θ_Z)`, cost `eᵀ Ω e`.
 // 3×3 matrix code reads best with explicit indices.
 #![allow(clippy::needless_range_loop)]
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 use ogm::{Pose2, wrap_angle};
 
 pub type Mat3 = [[f64; 3]; 3];
 
-#[derive(Debug, thiserror::Error)]
-pub enum PoseGraphError {
-    #[error("{path}: cannot read: {source}")]
-    Io {
-        path: PathBuf,
-        source: std::io::Error,
-    },
-    #[error("{path}:{line}: {message}")]
-    Line {
-        path: PathBuf,
-        line: usize,
-        message: String,
-    },
-}
+/// Reading this text format: the shared file error (I/O, or a line that does not parse).
+pub type PoseGraphError = crate::FileError;
 
 #[derive(Clone, Debug, PartialEq)]
 pub struct Edge {
