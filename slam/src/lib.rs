@@ -20,6 +20,7 @@
 
 pub mod bnb;
 pub mod carmen;
+pub mod cleaning;
 mod file_error;
 pub mod lidar3d;
 pub mod mapper;
@@ -31,6 +32,7 @@ pub mod submap;
 pub mod trajectory;
 
 pub use carmen::{CarmenLog, LaserScan, ReadOptions, read_log};
+pub use cleaning::BackgroundCleaner;
 pub use file_error::FileError;
 pub use mapper::{Mapper2d, MapperConfig, MapperStats};
 pub use odometry::OdometryNoise;

@@ -4,14 +4,13 @@
 //! a background thread every `--clean-every` nodes, and once at the end).
 //! With `--relations` it also scores the trajectory and prints the accuracy/speed table.
 use std::path::{Path, PathBuf};
-use std::sync::mpsc;
 use std::time::Instant;
 
 use anyhow::Context;
 use ogm::TrinaryGrid;
 use ogm::io::{Overlay, SaveOptions, save_map, write_atomic, write_png_preview};
 use slam::metrics::{read_relations, relations_error};
-use slam::{Mapper2d, MapperConfig, ReadOptions};
+use slam::{BackgroundCleaner, Mapper2d, MapperConfig, ReadOptions};
 
 use crate::progress;
 
@@ -85,7 +84,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let cleaner = args
         .model
         .as_ref()
-        .map(|m| spawn_cleaner(m.clone(), args.out.clone()));
+        .map(|m| BackgroundCleaner::spawn(m, &args.out));
 
     let duration = scans.last().map(|s| s.timestamp).unwrap_or(0.0) - scans[0].timestamp;
     let pb = progress::bar(scans.len() as u64, "scans");
@@ -95,12 +94,12 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     for s in &scans {
         mapper.insert(s, s.odom);
         pb.inc(1);
-        if let Some((tx, _)) = &cleaner
+        if let Some(c) = &cleaner
             && args.clean_every > 0
             && mapper.nodes().len() >= last_clean + args.clean_every
         {
             last_clean = mapper.nodes().len();
-            let _ = tx.try_send(Some(trinary(&mapper)));
+            c.offer(trinary(&mapper));
         }
     }
     let stats = mapper.finish();
@@ -133,14 +132,8 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         grid.height(),
         cfg.resolution
     );
-    if let Some((tx, handle)) = cleaner {
-        let _ = tx.send(Some(grid.clone()));
-        let _ = tx.send(None);
-        drop(tx);
-        match handle.join() {
-            Ok(r) => r?,
-            Err(_) => anyhow::bail!("the cleaning thread panicked"),
-        }
+    if let Some(c) = cleaner {
+        c.finish(grid.clone())?;
     }
     let mut report = serde_json::json!({
         "log": args.log.display().to_string(),
@@ -198,34 +191,6 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     Ok(())
 }
 
-type CleanJob = Option<TrinaryGrid>;
-
-fn spawn_cleaner(
-    model: PathBuf,
-    out: PathBuf,
-) -> (
-    mpsc::SyncSender<CleanJob>,
-    std::thread::JoinHandle<anyhow::Result<()>>,
-) {
-    let (tx, rx) = mpsc::sync_channel::<CleanJob>(1);
-    let handle = std::thread::spawn(move || -> anyhow::Result<()> {
-        let dev = gan::default_device();
-        let cleaner = gan::Cleaner::load(&model, &dev)
-            .with_context(|| format!("cannot load the generator {}", model.display()))?;
-        let mut last = None;
-        while let Ok(Some(grid)) = rx.recv() {
-            let clean = cleaner.clean(&grid);
-            save_map(out.join("map_clean.yaml"), &clean, &SaveOptions::default())?;
-            last = Some(clean);
-        }
-        if let Some(clean) = last {
-            write_png_preview(out.join("map_clean.png"), &clean, &[])?;
-        }
-        Ok(())
-    });
-    (tx, handle)
-}
-
 /// A folder of 3-D point clouds: the lidar3d front end (DLO odometry → LaserScans) into the same
 /// 2-D mapper (docs/lidar3d.md). Without `--config` the 3-D preset is used.
 fn map_clouds(args: &Args) -> anyhow::Result<()> {
@@ -260,14 +225,7 @@ fn map_clouds(args: &Args) -> anyhow::Result<()> {
         grid.height()
     );
     if let Some(model) = &args.model {
-        let (tx, handle) = spawn_cleaner(model.clone(), args.out.clone());
-        let _ = tx.send(Some(grid));
-        let _ = tx.send(None);
-        drop(tx);
-        match handle.join() {
-            Ok(r) => r?,
-            Err(_) => anyhow::bail!("the cleaning thread panicked"),
-        }
+        BackgroundCleaner::spawn(model, &args.out).finish(grid)?;
     }
     Ok(())
 }

@@ -1,0 +1,69 @@
+//! The mapper's GAN cleaning stage: the generator runs on its own thread, so the mapping hot path
+//! never waits for it. The mapper offers snapshots (dropped while the cleaner is still busy,
+//! which gives the real-time view), and the final map is always cleaned once at the end.
+use std::path::{Path, PathBuf};
+use std::sync::mpsc;
+use std::thread::JoinHandle;
+
+use ogm::TrinaryGrid;
+use ogm::io::{MapIoError, SaveOptions, save_map, write_png_preview};
+
+#[derive(Debug, thiserror::Error)]
+pub enum CleaningError {
+    #[error("cannot load the generator {path}: {source}")]
+    Load {
+        path: PathBuf,
+        source: gan::GanError,
+    },
+    #[error(transparent)]
+    Write(#[from] MapIoError),
+    #[error("the cleaning thread panicked")]
+    Panicked,
+}
+
+/// Writes `OUT/map_clean.yaml` (+ `.pgm`) after every cleaned snapshot and `map_clean.png` once
+/// at the end.
+pub struct BackgroundCleaner {
+    tx: mpsc::SyncSender<Option<TrinaryGrid>>,
+    handle: JoinHandle<Result<(), CleaningError>>,
+}
+
+impl BackgroundCleaner {
+    /// Start the thread; the model is loaded there, so a bad model path surfaces at `finish`.
+    pub fn spawn(model: &Path, out: &Path) -> BackgroundCleaner {
+        let (tx, rx) = mpsc::sync_channel::<Option<TrinaryGrid>>(1);
+        let (model, out) = (model.to_path_buf(), out.to_path_buf());
+        let handle = std::thread::spawn(move || {
+            let cleaner = gan::Cleaner::load(&model, &gan::default_device()).map_err(|source| {
+                CleaningError::Load {
+                    path: model,
+                    source,
+                }
+            })?;
+            let mut last = None;
+            while let Ok(Some(grid)) = rx.recv() {
+                let clean = cleaner.clean(&grid);
+                save_map(out.join("map_clean.yaml"), &clean, &SaveOptions::default())?;
+                last = Some(clean);
+            }
+            if let Some(clean) = last {
+                write_png_preview(out.join("map_clean.png"), &clean, &[])?;
+            }
+            Ok(())
+        });
+        BackgroundCleaner { tx, handle }
+    }
+
+    /// Offer a snapshot without blocking; dropped if the cleaner is still on the previous one.
+    pub fn offer(&self, grid: TrinaryGrid) {
+        let _ = self.tx.try_send(Some(grid));
+    }
+
+    /// Clean the final map (waiting for the thread) and stop.
+    pub fn finish(self, grid: TrinaryGrid) -> Result<(), CleaningError> {
+        let _ = self.tx.send(Some(grid));
+        let _ = self.tx.send(None);
+        drop(self.tx);
+        self.handle.join().map_err(|_| CleaningError::Panicked)?
+    }
+}
