@@ -2,7 +2,7 @@
 //!
 //! Loading follows Nav2's `map_io.cpp` (`loadMapYaml` + `loadMapFromFile`) exactly; saving writes
 //! the ROS map_saver trinary palette (free 254, occupied 0, unknown 205) with `free_thresh 0.196`
-//! and `occupied_thresh 0.65`, which load back to the very same classes. See `docs/ogm.md`.
+//! and `occupied_thresh 0.65`, which load back to the very same classes. See the README.
 
 mod error;
 mod map;

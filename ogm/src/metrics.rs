@@ -1,6 +1,6 @@
 //! Map metrics: per-class IoU / precision / recall / F1 and a wall boundary F1 with a tolerance.
 //!
-//! Conventions (also in `docs/ogm.md`):
+//! Conventions (also in the README):
 //! * Only cells where the optional mask is `true` are scored (all cells without a mask). Ground
 //!   truth Unknown cells are scored like any other: a predicted Free cell over true Unknown is a
 //!   false positive of Free. Pass [`known_mask`]`(truth)` to score only cells the truth knows.

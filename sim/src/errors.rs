@@ -1,5 +1,5 @@
 //! The five SLAM error models: the parameters drawn for one episode, and how each perturbs
-//! beams and poses. What each imitates is documented on its fields and in docs/sim.md.
+//! beams and poses. What each imitates is documented on its fields and in the README.
 
 use ogm::Pose2;
 use rand::Rng;

@@ -70,7 +70,7 @@ impl Default for LoopClosure {
     }
 }
 
-/// Every knob of the mapper; defaults are Cartographer 2-D's where it has one (see docs/slam.md).
+/// Every knob of the mapper; defaults are Cartographer 2-D's where it has one (see the README).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct MapperConfig {

@@ -87,7 +87,7 @@ fn vlp16_odometry_ate_and_map_iou() {
         "VLP-16 synthetic: {n} scans, ATE {ate:.4} m, worst {worst:.4} m, final rotation error {:.3}°",
         rot_end.to_degrees()
     );
-    // Stated bound (docs/lidar3d.md): translation ATE under 5 cm over this ~20 m run.
+    // Stated bound (the README): translation ATE under 5 cm over this ~20 m run.
     assert!(ate < 0.05, "ATE {ate}");
     assert!(
         rot_end < 1f64.to_radians(),

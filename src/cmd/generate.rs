@@ -1,4 +1,4 @@
-//! `ganslam generate`: the paired erroneous/clean dataset for the GAN (see docs/agent.md).
+//! `ganslam generate`: the paired erroneous/clean dataset for the GAN (see the README).
 use std::path::PathBuf;
 use std::time::Instant;
 

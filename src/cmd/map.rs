@@ -192,7 +192,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
 }
 
 /// A folder of 3-D point clouds: the lidar3d front end (DLO odometry → LaserScans) into the same
-/// 2-D mapper (docs/lidar3d.md). Without `--config` the 3-D preset is used.
+/// 2-D mapper (the README). Without `--config` the 3-D preset is used.
 fn map_clouds(args: &Args) -> anyhow::Result<()> {
     use slam::lidar3d::pipeline;
     let config = if args.config == Path::new("configs/slam/carmen.json") {

@@ -1,6 +1,6 @@
 //! 3-D LiDAR front end: DLO (Direct LiDAR Odometry) without IMU.
 //!
-//! The pipeline per scan, as in `vectr-ucla/direct_lidar_odometry` (see `docs/lidar3d.md`):
+//! The pipeline per scan, as in `vectr-ucla/direct_lidar_odometry` (see the README):
 //!
 //! 1. [`io`] reads a cloud (KITTI `.bin`, PLY, PCD incl. `binary_compressed`) or a folder sequence;
 //! 2. [`filter`] removes the sensor's own body with DLO's crop *cube* (L∞ ≤ half-size) and

@@ -1,6 +1,6 @@
 //! DLO odometry without IMU: S2S GICP, then S2M GICP from that guess; keyframes and submaps.
 //!
-//! Per scan (`vectr-ucla/direct_lidar_odometry` `odom.cc`, see `docs/lidar3d.md`):
+//! Per scan (`vectr-ucla/direct_lidar_odometry` `odom.cc`, see the README):
 //! crop + voxel → covariances (once, reused by S2S and S2M) → S2S against the previous scan
 //! (identity or constant-velocity guess) → guess = previous pose · S2S → submap (k nearest +
 //! k nearest convex-hull keyframes), rebuilt only when its keyframe set changes → S2M → keyframe
