@@ -173,44 +173,7 @@ pub fn dijkstra(
         if d > dist[i] {
             continue;
         }
-        let (x, y) = ((i as i64) % w, (i as i64) / w);
-        for (dx, dy) in [
-            (1, 0),
-            (-1, 0),
-            (0, 1),
-            (0, -1),
-            (1, 1),
-            (1, -1),
-            (-1, 1),
-            (-1, -1),
-        ] {
-            let (nx, ny) = (x + dx, y + dy);
-            if nx < 0 || ny < 0 || nx >= w || ny >= h {
-                continue;
-            }
-            let j = (ny * w + nx) as usize;
-            if cls[j] == BLOCKED {
-                continue;
-            }
-            let diagonal = dx != 0 && dy != 0;
-            if diagonal {
-                let a = (y * w + nx) as usize;
-                let b = (ny * w + x) as usize;
-                if cls[a] == BLOCKED || cls[b] == BLOCKED {
-                    continue;
-                }
-            }
-            let mut step = if diagonal { 14 } else { 10 };
-            if cls[j] == INFLATED {
-                step *= pen;
-            }
-            let nd = d.saturating_add(step);
-            if nd < dist[j] {
-                dist[j] = nd;
-                parent[j] = i as u32;
-                heap.push(Reverse((nd, j as u32)));
-            }
-        }
+        relax_neighbours(i, d, w, h, cls, pen, &mut dist, &mut parent, &mut heap);
     }
     (dist, parent)
 }
@@ -342,43 +305,7 @@ fn plan_with(
             (Some((bu, ..)), Some(&k)) if gain(sizes[k]) - cost_m <= bu => break,
             _ => {}
         }
-        let (x, y) = ((i as i64) % wi, (i as i64) / wi);
-        for (dx, dy) in [
-            (1, 0),
-            (-1, 0),
-            (0, 1),
-            (0, -1),
-            (1, 1),
-            (1, -1),
-            (-1, 1),
-            (-1, -1),
-        ] {
-            let (nx, ny) = (x + dx, y + dy);
-            if nx < 0 || ny < 0 || nx >= wi || ny >= hi {
-                continue;
-            }
-            let j = (ny * wi + nx) as usize;
-            if cls[j] == BLOCKED {
-                continue;
-            }
-            let diagonal = dx != 0 && dy != 0;
-            if diagonal
-                && (cls[(y * wi + nx) as usize] == BLOCKED
-                    || cls[(ny * wi + x) as usize] == BLOCKED)
-            {
-                continue;
-            }
-            let mut step = if diagonal { 14 } else { 10 };
-            if cls[j] == INFLATED {
-                step *= pen;
-            }
-            let nd = d.saturating_add(step);
-            if nd < dist[j] {
-                dist[j] = nd;
-                parent[j] = i as u32;
-                heap.push(Reverse((nd, j as u32)));
-            }
-        }
+        relax_neighbours(i, d, wi, hi, &cls, pen, &mut dist, &mut parent, &mut heap);
     }
     let (_, cell, size, d) = best?;
     let mut cells = vec![cell];
@@ -584,6 +511,59 @@ impl Policy for FrontierPolicy {
 
     fn name(&self) -> String {
         "frontier".into()
+    }
+}
+
+/// One Dijkstra expansion of cell `i` (at distance `d`) to its 8 neighbours: blocked cells and
+/// diagonal moves that cut a blocked corner are skipped; a step costs 10 (straight) or 14
+/// (diagonal), times `pen` into an inflated cell.
+#[allow(clippy::too_many_arguments)]
+fn relax_neighbours(
+    i: usize,
+    d: u32,
+    w: i64,
+    h: i64,
+    cls: &[u8],
+    pen: u32,
+    dist: &mut [u32],
+    parent: &mut [u32],
+    heap: &mut BinaryHeap<Reverse<(u32, u32)>>,
+) {
+    let (x, y) = ((i as i64) % w, (i as i64) / w);
+    for (dx, dy) in [
+        (1, 0),
+        (-1, 0),
+        (0, 1),
+        (0, -1),
+        (1, 1),
+        (1, -1),
+        (-1, 1),
+        (-1, -1),
+    ] {
+        let (nx, ny) = (x + dx, y + dy);
+        if nx < 0 || ny < 0 || nx >= w || ny >= h {
+            continue;
+        }
+        let j = (ny * w + nx) as usize;
+        if cls[j] == BLOCKED {
+            continue;
+        }
+        let diagonal = dx != 0 && dy != 0;
+        if diagonal
+            && (cls[(y * w + nx) as usize] == BLOCKED || cls[(ny * w + x) as usize] == BLOCKED)
+        {
+            continue;
+        }
+        let mut step = if diagonal { 14 } else { 10 };
+        if cls[j] == INFLATED {
+            step *= pen;
+        }
+        let nd = d.saturating_add(step);
+        if nd < dist[j] {
+            dist[j] = nd;
+            parent[j] = i as u32;
+            heap.push(Reverse((nd, j as u32)));
+        }
     }
 }
 
