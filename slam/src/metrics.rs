@@ -5,7 +5,7 @@
 //!   reported as mean ± std (n−1) of |t(E)| (m), |t(E)|² (m²), |angle(E)| (°) and its square.
 //! * [`ate`]: absolute trajectory error after the closed-form SE(2) alignment (Umeyama/Horn,
 //!   no scale) of the estimate onto the reference, over timestamp-associated pairs.
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 use ogm::{Pose2, wrap_angle};
 
@@ -13,17 +13,9 @@ use crate::trajectory::Trajectory;
 
 #[derive(Debug, thiserror::Error)]
 pub enum MetricsError {
-    #[error("{path}: cannot read: {source}")]
-    Io {
-        path: PathBuf,
-        source: std::io::Error,
-    },
-    #[error("{path}:{line}: {message}")]
-    Line {
-        path: PathBuf,
-        line: usize,
-        message: String,
-    },
+    /// The file could not be read, or a line did not parse.
+    #[error(transparent)]
+    File(#[from] crate::FileError),
     #[error(
         "no relation has both timestamps in the trajectory (offset {offset} s, tolerance {tolerance} s)"
     )]
@@ -43,7 +35,7 @@ pub struct Relation {
 /// Read a relations file: `t1 t2 x y z roll pitch yaw` per line (`#` comments allowed). z, roll
 /// and pitch must be 0 for planar data.
 pub fn read_relations(path: &Path) -> Result<Vec<Relation>, MetricsError> {
-    let text = std::fs::read_to_string(path).map_err(|source| MetricsError::Io {
+    let text = std::fs::read_to_string(path).map_err(|source| crate::FileError::Io {
         path: path.to_path_buf(),
         source,
     })?;
@@ -53,10 +45,12 @@ pub fn read_relations(path: &Path) -> Result<Vec<Relation>, MetricsError> {
         if l.is_empty() || l.starts_with('#') {
             continue;
         }
-        let err = |message: String| MetricsError::Line {
-            path: path.to_path_buf(),
-            line: i + 1,
-            message,
+        let err = |message: String| {
+            MetricsError::from(crate::FileError::Line {
+                path: path.to_path_buf(),
+                line: i + 1,
+                message,
+            })
         };
         let nums: Result<Vec<f64>, _> = l.split_whitespace().map(str::parse::<f64>).collect();
         let nums = nums.map_err(|_| err(format!("expected numbers, found {l:?}")))?;

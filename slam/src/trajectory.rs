@@ -7,17 +7,9 @@ use ogm::Pose2;
 
 #[derive(Debug, thiserror::Error)]
 pub enum TrajectoryError {
-    #[error("{path}: cannot read: {source}")]
-    Io {
-        path: PathBuf,
-        source: std::io::Error,
-    },
-    #[error("{path}:{line}: {message}")]
-    Line {
-        path: PathBuf,
-        line: usize,
-        message: String,
-    },
+    /// The file could not be read, or a line did not parse.
+    #[error(transparent)]
+    File(#[from] crate::FileError),
     #[error("{path}: {message}")]
     Carmen { path: PathBuf, message: String },
 }
@@ -83,7 +75,7 @@ impl Trajectory {
     /// Read TUM, CSV (`timestamp,x,y,yaw`, header optional) or a CARMEN log (the scan poses),
     /// chosen by content: a line with commas is CSV, eight numbers TUM, a CARMEN message name a log.
     pub fn read(path: &Path) -> Result<Trajectory, TrajectoryError> {
-        let text = std::fs::read(path).map_err(|source| TrajectoryError::Io {
+        let text = std::fs::read(path).map_err(|source| crate::FileError::Io {
             path: path.to_path_buf(),
             source,
         })?;
@@ -110,7 +102,7 @@ impl Trajectory {
                 log.scans.iter().map(|s| (s.timestamp, s.odom)).collect(),
             ));
         }
-        let text = String::from_utf8(text).map_err(|_| TrajectoryError::Line {
+        let text = String::from_utf8(text).map_err(|_| crate::FileError::Line {
             path: path.to_path_buf(),
             line: 0,
             message: "not UTF-8 text".into(),
@@ -126,10 +118,12 @@ fn parse_text(text: &str, path: &Path) -> Result<Trajectory, TrajectoryError> {
         if l.is_empty() || l.starts_with('#') {
             continue;
         }
-        let err = |message: String| TrajectoryError::Line {
-            path: path.to_path_buf(),
-            line: i + 1,
-            message,
+        let err = |message: String| {
+            TrajectoryError::from(crate::FileError::Line {
+                path: path.to_path_buf(),
+                line: i + 1,
+                message,
+            })
         };
         let csv = l.contains(',');
         let fields: Vec<&str> = if csv {
