@@ -85,9 +85,8 @@ pub fn run_episode(
     let mut last_ok = true;
     let mut steps = 0;
     while steps < spec.steps {
-        let map = sim.observed_map();
         let obs = Observation {
-            map: &map,
+            map: sim.observed_grid(),
             pose: sim.estimated_pose(),
             last_ok,
         };

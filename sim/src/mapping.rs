@@ -1,7 +1,7 @@
 //! Observed-map building: log-odds fusion (Cartographer-style) or PseudoSLAM's overwrite, with
 //! running counters so coverage and newly observed cells cost nothing per step.
 
-use ogm::{Cell, GridMeta, Thresholds, TrinaryGrid, logit, sigmoid};
+use ogm::{Cell, GridMeta, TrinaryGrid, logit, sigmoid};
 
 use crate::config::{MapConfig, MapUpdate};
 
@@ -16,13 +16,19 @@ pub struct MapBuilder {
     l_miss: f32,
     l_min: f32,
     l_max: f32,
-    thresholds: Thresholds,
     logodds: Vec<f32>,
     observed: Vec<bool>,
     touched: Vec<u32>,
     scan_id: u32,
     n_observed: usize,
     n_observed_plan: usize,
+    /// The trinary view, kept current by [`Self::observe`] so policies read it every step
+    /// without a whole-map rebuild.
+    grid: TrinaryGrid,
+    /// The classification thresholds as log-odds (the same decision as [`ogm::Thresholds`] on
+    /// probabilities, without a sigmoid per update).
+    l_occupied: f64,
+    l_free: f64,
 }
 
 impl MapBuilder {
@@ -34,16 +40,15 @@ impl MapBuilder {
             l_miss: logit(cfg.p_miss) as f32,
             l_min: logit(cfg.p_min) as f32,
             l_max: logit(cfg.p_max) as f32,
-            thresholds: Thresholds {
-                occupied: cfg.occupied_threshold,
-                free: cfg.free_threshold,
-            },
             logodds: vec![0.0; meta.len()],
             observed: vec![false; meta.len()],
             touched: vec![0; meta.len()],
             scan_id: 0,
             n_observed: 0,
             n_observed_plan: 0,
+            grid: TrinaryGrid::new(meta, Cell::Unknown),
+            l_occupied: logit(cfg.occupied_threshold),
+            l_free: logit(cfg.free_threshold),
         }
     }
 
@@ -54,6 +59,10 @@ impl MapBuilder {
         self.scan_id = 0;
         self.n_observed = 0;
         self.n_observed_plan = 0;
+        self.grid
+            .data_mut()
+            .iter_mut()
+            .for_each(|c| *c = Cell::Unknown);
     }
 
     pub fn meta(&self) -> &GridMeta {
@@ -103,6 +112,14 @@ impl MapBuilder {
                 self.logodds[i] = if occupied { OVERWRITE_L } else { -OVERWRITE_L };
             }
         }
+        let l = self.logodds[i] as f64;
+        self.grid.data_mut()[i] = if l > self.l_occupied {
+            Cell::Occupied
+        } else if l < self.l_free {
+            Cell::Free
+        } else {
+            Cell::Unknown
+        };
         if !self.observed[i] {
             self.observed[i] = true;
             self.n_observed += 1;
@@ -165,17 +182,17 @@ impl MapBuilder {
     }
 
     pub fn cell(&self, i: usize) -> Cell {
-        if !self.observed[i] {
-            return Cell::Unknown;
-        }
-        self.thresholds.classify(sigmoid(self.logodds[i] as f64))
+        self.grid.data()[i]
     }
 
-    /// Trinary export.
+    /// The current trinary map (updated incrementally; no copy).
+    pub fn trinary(&self) -> &TrinaryGrid {
+        &self.grid
+    }
+
+    /// Trinary export (a copy of [`Self::trinary`]).
     pub fn to_trinary(&self) -> TrinaryGrid {
-        let data = (0..self.meta.len()).map(|i| self.cell(i)).collect();
-        TrinaryGrid::from_vec(self.meta, data)
-            .unwrap_or_else(|| TrinaryGrid::new(self.meta, Cell::Unknown))
+        self.grid.clone()
     }
 
     /// Occupancy probabilities (NaN where never observed).
@@ -243,5 +260,34 @@ mod tests {
         m.insert_scan([0.05, 0.15], &[[0.95, 0.15]], &[false], &plan);
         assert_eq!(m.to_trinary().get(5, 1), Some(&Cell::Free));
         assert_eq!(m.n_observed_plan(), 0);
+    }
+
+    #[test]
+    fn incremental_trinary_matches_classifying_the_probabilities() {
+        let meta = GridMeta::new(40, 40, 0.1, Pose2::default());
+        let plan = vec![true; meta.len()];
+        let mut c = cfg(MapUpdate::LogOdds);
+        c.occupied_threshold = 0.65;
+        c.free_threshold = 0.196;
+        let mut m = MapBuilder::new(meta, &c);
+        let th = ogm::Thresholds {
+            occupied: 0.65,
+            free: 0.196,
+        };
+        for k in 0..200 {
+            let a = k as f64 * 0.37;
+            let r = 0.5 + (k % 17) as f64 * 0.2;
+            let end = [2.0 + r * a.cos(), 2.0 + r * a.sin()];
+            m.insert_scan([2.0, 2.0], &[end], &[k % 3 != 0], &plan);
+        }
+        let probs = m.probabilities();
+        let mut n = [0usize; 3];
+        for (i, p) in probs.data().iter().enumerate() {
+            let want = th.classify(*p as f64);
+            assert_eq!(m.cell(i), want, "cell {i} p {p}");
+            n[want as usize] += 1;
+        }
+        assert!(n.iter().all(|&k| k > 0), "all three classes occur: {n:?}");
+        assert_eq!(m.to_trinary().data(), m.trinary().data());
     }
 }

@@ -733,6 +733,10 @@ impl Simulator {
         self.ef_map.n_observed_plan() as f64 / self.world.n_plan_free().max(1) as f64
     }
 
+    /// The erroneous SLAM map as it stands (kept current step by step; no copy).
+    pub fn observed_grid(&self) -> &TrinaryGrid {
+        self.observed_builder().trinary()
+    }
     /// The erroneous SLAM map (estimated poses, all error models), trinary.
     pub fn observed_map(&self) -> TrinaryGrid {
         self.err_map.as_ref().unwrap_or(&self.ef_map).to_trinary()
