@@ -51,6 +51,12 @@ enum Command {
         about = "Score a generator (or --baseline inputs): FID/fd_random_inception and IoUs vs pairedB"
     )]
     Eval(cmd::eval::Args),
+    #[command(about = "Train the learned exploration agent with PPO (HouseExpo's gym task)")]
+    TrainAgent(cmd::train_agent::Args),
+    #[command(
+        about = "Mean coverage ± std of exploration policies (random, frontier, learned:PATH)"
+    )]
+    EvalAgent(cmd::eval_agent::Args),
 }
 
 fn main() -> anyhow::Result<()> {
@@ -68,5 +74,7 @@ fn main() -> anyhow::Result<()> {
         Command::Train(a) => cmd::train::run(a),
         Command::Clean(a) => cmd::clean::run(a),
         Command::Eval(a) => cmd::eval::run(a),
+        Command::TrainAgent(a) => cmd::train_agent::run(a),
+        Command::EvalAgent(a) => cmd::eval_agent::run(a),
     }
 }

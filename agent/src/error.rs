@@ -5,10 +5,6 @@ use std::path::PathBuf;
 pub enum AgentError {
     #[error("unknown policy {0:?}: expected \"random\", \"frontier\" or \"learned:PATH\"")]
     UnknownPolicy(String),
-    #[error(
-        "policy learned:{0} is not available yet: the learned agent issue provides it; use \"frontier\" or \"random\""
-    )]
-    LearnedUnavailable(String),
     #[error("config key {key}: {msg}")]
     Config { key: String, msg: String },
     #[error("{path}: {msg}")]

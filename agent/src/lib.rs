@@ -4,14 +4,18 @@
 //!   estimated pose); [`PolicyKind::parse`] picks `random`, `frontier` or `learned:PATH`.
 //! * [`augment`]: rotations, crops and resizing applied identically to an erroneous/clean pair.
 //! * [`episode`]: a policy driving the simulator for a step budget.
+//! * [`eval`]: coverage of policies over plans (`ganslam eval-agent`).
 //! * [`generate`]: the paired-dataset generator (`ganslam generate`).
+//! * [`learned`]: the PPO-trained exploration agent (`ganslam train-agent`, `learned:PATH`).
 //! * [`seed`]: stable per-sample seeds.
 
 pub mod augment;
 pub mod episode;
 mod error;
+pub mod eval;
 pub mod frontier;
 pub mod generate;
+pub mod learned;
 mod policy;
 pub mod random;
 pub mod seed;

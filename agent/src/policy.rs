@@ -84,7 +84,10 @@ impl PolicyKind {
         match self {
             PolicyKind::Random => Ok(Box::new(RandomPolicy::new(robot, seed))),
             PolicyKind::Frontier => Ok(Box::new(FrontierPolicy::new(robot, frontier.clone()))),
-            PolicyKind::Learned(path) => Err(AgentError::LearnedUnavailable(path.clone())),
+            PolicyKind::Learned(path) => Ok(Box::new(crate::learned::LearnedPolicy::load(
+                std::path::Path::new(path),
+                seed,
+            )?)),
         }
     }
 }
@@ -110,9 +113,8 @@ mod tests {
         };
         let err = match l.build(spec, &FrontierParams::default(), 1) {
             Err(e) => e.to_string(),
-            Ok(_) => panic!("learned policy must not build yet"),
+            Ok(_) => panic!("a missing policy file must not load"),
         };
-        assert!(err.contains("not available yet"), "{err}");
-        assert!(err.contains("models/ppo.bin"), "{err}");
+        assert!(err.contains("models/ppo.json"), "{err}");
     }
 }

@@ -1,0 +1,138 @@
+//! `ganslam train-agent`: PPO training of the learned exploration agent on train-split plans.
+use std::path::PathBuf;
+
+use agent::generate::select_plans;
+use agent::learned::{PpoConfig, PpoTrainer, UpdateLog};
+use anyhow::Context;
+use houseexpo::Split;
+
+#[derive(clap::Args)]
+pub struct Args {
+    /// HouseExpo plans: a json.tar.gz, a folder of *.json, or one plan.
+    #[arg(long)]
+    plans: PathBuf,
+    /// Which plans to train on (official split lists next to the plans, else a hash of the id).
+    #[arg(long, default_value = "train")]
+    split: Split,
+    /// Use only the first K plans of the split.
+    #[arg(long)]
+    limit: Option<usize>,
+    /// PPO config (configs/agent/ppo.json).
+    #[arg(long, default_value = "configs/agent/ppo.json")]
+    config: PathBuf,
+    /// Agent folder: policy.bpk + policy.json, train.jsonl, checkpoint/.
+    #[arg(long)]
+    out: PathBuf,
+    /// Continue from OUT/checkpoint (same weights, Adam state and episode draws).
+    #[arg(long)]
+    resume: bool,
+    /// Override the config's total environment steps.
+    #[arg(long)]
+    total_steps: Option<u64>,
+}
+
+pub fn run(args: Args) -> anyhow::Result<()> {
+    let (jobs, failures) = select_plans(&args.plans, args.split, args.limit, 0.1)?;
+    let plans: Vec<houseexpo::Plan> = jobs.into_iter().map(|j| j.plan).collect();
+    anyhow::ensure!(
+        !plans.is_empty(),
+        "{}: no {:?} plans to train on",
+        args.plans.display(),
+        args.split
+    );
+    eprintln!(
+        "{} training plans ({} unreadable)",
+        plans.len(),
+        failures.len()
+    );
+    std::fs::create_dir_all(&args.out)
+        .with_context(|| format!("creating {}", args.out.display()))?;
+    let dev = agent::learned::train_device();
+    let log = args.out.join("train.jsonl");
+    let mut trainer = if args.resume {
+        let t = PpoTrainer::resume(&args.out, args.total_steps, plans, dev)?;
+        truncate_log(&log, t.updates)?;
+        eprintln!(
+            "resuming {} at update {} ({} steps)",
+            args.out.display(),
+            t.updates,
+            t.steps
+        );
+        t
+    } else {
+        let mut cfg = PpoConfig::load(&args.config)?;
+        if let Some(t) = args.total_steps {
+            cfg.total_steps = t;
+        }
+        let sim_path = cfg.sim_path(&args.config);
+        let sim_cfg = sim::SimConfig::load(&sim_path)?;
+        if log.exists() {
+            std::fs::remove_file(&log).with_context(|| format!("removing {}", log.display()))?;
+        }
+        PpoTrainer::new(cfg, sim_cfg, plans, dev)?
+    };
+    let total = trainer.cfg.total_updates();
+    let per = trainer.cfg.samples_per_update();
+    let pb = crate::progress::bar(total * per, "steps");
+    pb.set_position(trainer.steps);
+    let mut last: Option<UpdateLog> = None;
+    while !trainer.done() {
+        let l = trainer.update()?;
+        append_jsonl(&log, &l)?;
+        pb.set_position(l.steps);
+        pb.set_message(format!(
+            "{:.0} steps/s · return {:.2} · coverage {:.3} · entropy {:.2}",
+            l.steps_per_s, l.mean_return, l.mean_coverage, l.loss.entropy
+        ));
+        if l.update % trainer.cfg.checkpoint_every == 0 {
+            trainer.save_checkpoint(&args.out)?;
+        }
+        last = Some(l);
+    }
+    pb.finish();
+    trainer.save_checkpoint(&args.out)?;
+    let skipped = trainer.failures();
+    if !skipped.is_empty() {
+        eprintln!(
+            "{} plan draws could not be simulated and were skipped (first: {} — {})",
+            skipped.len(),
+            skipped[0].0,
+            skipped[0].1
+        );
+    }
+    if let Some(l) = last {
+        eprintln!(
+            "done: {} updates, {} steps; last update {:.0} steps/s, mean return {:.3}, mean episode coverage {:.3}",
+            l.update, l.steps, l.steps_per_s, l.mean_return, l.mean_coverage
+        );
+    }
+    eprintln!("policy: {}", args.out.join("policy.bpk").display());
+    Ok(())
+}
+
+fn append_jsonl(path: &std::path::Path, v: &UpdateLog) -> anyhow::Result<()> {
+    use std::io::Write;
+    let mut f = std::fs::OpenOptions::new()
+        .create(true)
+        .append(true)
+        .open(path)
+        .with_context(|| format!("opening {}", path.display()))?;
+    writeln!(f, "{}", serde_json::to_string(v)?)
+        .with_context(|| format!("writing {}", path.display()))
+}
+
+/// Keep the log lines of updates `<= updates` (after a resume).
+fn truncate_log(path: &std::path::Path, updates: u64) -> anyhow::Result<()> {
+    if !path.is_file() {
+        return Ok(());
+    }
+    let text =
+        std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
+    let kept: String = text
+        .lines()
+        .filter(|l| serde_json::from_str::<UpdateLog>(l).is_ok_and(|u| u.update <= updates))
+        .map(|l| format!("{l}\n"))
+        .collect();
+    ogm::io::write_atomic(path, kept.as_bytes())
+        .with_context(|| format!("writing {}", path.display()))
+}
