@@ -1,0 +1,179 @@
+//! End-to-end `ganslam train-agent` (with --resume) and `ganslam eval-agent`, and their errors.
+use std::path::Path;
+use std::process::{Command, Output};
+
+const BIN: &str = env!("CARGO_BIN_EXE_ganslam");
+
+fn run(args: &[&str]) -> Output {
+    Command::new(BIN)
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .args(args)
+        .output()
+        .unwrap()
+}
+
+fn tiny_config(dir: &Path) -> String {
+    let text = std::fs::read_to_string(
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("configs/agent/ppo.json"),
+    )
+    .unwrap();
+    let mut v: serde_json::Value = serde_json::from_str(&text).unwrap();
+    v["n_envs"] = 2.into();
+    v["rollout"] = 30.into();
+    v["minibatch"] = 30.into();
+    v["epochs"] = 2.into();
+    v["checkpoint_every"] = 1.into();
+    v["env"]["max_steps"] = 30.into();
+    let p = dir.join("ppo.json");
+    std::fs::write(&p, serde_json::to_vec(&v).unwrap()).unwrap();
+    p.display().to_string()
+}
+
+#[test]
+fn train_agent_resumes_and_eval_agent_scores_every_policy() {
+    let dir = tempfile::tempdir().unwrap();
+    let cfg = tiny_config(dir.path());
+    let out = dir.path().join("agent");
+    let out_s = out.display().to_string();
+    let o = run(&[
+        "train-agent",
+        "--plans",
+        "houseexpo/samples",
+        "--config",
+        &cfg,
+        "--out",
+        &out_s,
+        "--total-steps",
+        "120",
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let log = std::fs::read_to_string(out.join("train.jsonl")).unwrap();
+    assert_eq!(log.lines().count(), 2, "two updates of 60 steps");
+    assert!(out.join("policy.bpk").is_file() && out.join("policy.json").is_file());
+
+    let o = run(&[
+        "train-agent",
+        "--plans",
+        "houseexpo/samples",
+        "--out",
+        &out_s,
+        "--resume",
+        "--total-steps",
+        "180",
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let log = std::fs::read_to_string(out.join("train.jsonl")).unwrap();
+    let updates: Vec<u64> = log
+        .lines()
+        .map(|l| {
+            serde_json::from_str::<serde_json::Value>(l).unwrap()["update"]
+                .as_u64()
+                .unwrap()
+        })
+        .collect();
+    assert_eq!(
+        updates,
+        vec![1, 2, 3],
+        "the resumed run appends update 3 only"
+    );
+    let meta: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(out.join("policy.json")).unwrap()).unwrap();
+    assert_eq!(meta["trained_steps"], 180);
+
+    let report = dir.path().join("coverage.json");
+    let policies = format!("random,frontier,learned:{out_s}");
+    let o = run(&[
+        "eval-agent",
+        "--plans",
+        "houseexpo/samples",
+        "--split",
+        "all",
+        "--limit",
+        "3",
+        "--policies",
+        &policies,
+        "--steps",
+        "30",
+        "--out",
+        &report.display().to_string(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    for p in [
+        "| random | 3 |",
+        "| frontier | 3 |",
+        &format!("| learned:{out_s} | 3 |"),
+    ] {
+        assert!(stdout.contains(p), "{p} in\n{stdout}");
+    }
+    let scores: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(&report).unwrap()).unwrap();
+    for s in scores.as_array().unwrap() {
+        let c: Vec<f64> = s["coverage"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|x| x.as_f64().unwrap())
+            .collect();
+        assert_eq!(c.len(), 3);
+        assert!(c.iter().all(|&x| x > 0.0 && x <= 1.0), "{s}");
+        let mean = c.iter().sum::<f64>() / 3.0;
+        assert!((mean - s["mean"].as_f64().unwrap()).abs() < 1e-12);
+    }
+}
+
+#[test]
+fn bad_agent_inputs_get_clear_errors() {
+    let dir = tempfile::tempdir().unwrap();
+    let missing = dir.path().join("none");
+    let o = run(&[
+        "eval-agent",
+        "--plans",
+        "houseexpo/samples",
+        "--split",
+        "all",
+        "--limit",
+        "1",
+        "--policies",
+        &format!("learned:{}", missing.display()),
+    ]);
+    assert!(!o.status.success());
+    let e = String::from_utf8_lossy(&o.stderr);
+    assert!(e.contains("policy.json") && e.contains("none"), "{e}");
+
+    let o = run(&[
+        "eval-agent",
+        "--plans",
+        "houseexpo/samples",
+        "--policies",
+        "greedy",
+    ]);
+    assert!(!o.status.success());
+    assert!(String::from_utf8_lossy(&o.stderr).contains("greedy"));
+
+    let bad = dir.path().join("bad.json");
+    std::fs::write(&bad, r#"{"sim": "configs/sim/gan-slam.json", "seed": 1}"#).unwrap();
+    let o = run(&[
+        "train-agent",
+        "--plans",
+        "houseexpo/samples",
+        "--config",
+        &bad.display().to_string(),
+        "--out",
+        &dir.path().join("x").display().to_string(),
+    ]);
+    assert!(!o.status.success());
+    let e = String::from_utf8_lossy(&o.stderr);
+    assert!(e.contains("bad.json") && e.contains("missing field"), "{e}");
+
+    let o = run(&[
+        "train-agent",
+        "--plans",
+        "houseexpo/samples",
+        "--out",
+        &dir.path().join("y").display().to_string(),
+        "--resume",
+    ]);
+    assert!(!o.status.success());
+    assert!(String::from_utf8_lossy(&o.stderr).contains("checkpoint"));
+}
