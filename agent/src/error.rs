@@ -3,7 +3,9 @@ use std::path::PathBuf;
 /// Everything that can go wrong in the agent crate, each naming what was expected.
 #[derive(Debug, thiserror::Error)]
 pub enum AgentError {
-    #[error("unknown policy {0:?}: expected \"random\", \"frontier\" or \"learned:PATH\"")]
+    #[error(
+        "unknown policy {0:?}: expected \"random\", \"uniform\", \"frontier\" or \"learned:PATH\""
+    )]
     UnknownPolicy(String),
     #[error("config key {key}: {msg}")]
     Config { key: String, msg: String },

@@ -1,7 +1,7 @@
 //! Exploration policies (random, frontier, learned) and the paired-dataset generator.
 //!
 //! * [`Policy`]: one discrete action per [`Observation`] (the robot's observed map and its
-//!   estimated pose); [`PolicyKind::parse`] picks `random`, `frontier` or `learned:PATH`.
+//!   estimated pose); [`PolicyKind::parse`] picks `random`, `uniform`, `frontier` or `learned:PATH`.
 //! * [`augment`]: rotations, crops and resizing applied identically to an erroneous/clean pair.
 //! * [`episode`]: a policy driving the simulator for a step budget.
 //! * [`eval`]: coverage of policies over plans (`ganslam eval-agent`).

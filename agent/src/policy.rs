@@ -45,10 +45,13 @@ pub trait Policy: Send {
     fn name(&self) -> String;
 }
 
-/// A policy named in a config: `random`, `frontier` or `learned:PATH`.
+/// A policy named in a config: `random`, `uniform`, `frontier` or `learned:PATH`.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub enum PolicyKind {
+    /// Random actions with wall avoidance (the generator's random agent).
     Random,
+    /// Uniform random actions, no avoidance (HouseExpo's gym baseline).
+    Uniform,
     Frontier,
     Learned(String),
 }
@@ -58,6 +61,7 @@ impl PolicyKind {
     pub fn parse(name: &str) -> Result<PolicyKind, AgentError> {
         match name {
             "random" => Ok(PolicyKind::Random),
+            "uniform" => Ok(PolicyKind::Uniform),
             "frontier" => Ok(PolicyKind::Frontier),
             _ => match name.strip_prefix("learned:") {
                 Some(path) if !path.is_empty() => Ok(PolicyKind::Learned(path.to_string())),
@@ -69,6 +73,7 @@ impl PolicyKind {
     pub fn name(&self) -> String {
         match self {
             PolicyKind::Random => "random".into(),
+            PolicyKind::Uniform => "uniform".into(),
             PolicyKind::Frontier => "frontier".into(),
             PolicyKind::Learned(p) => format!("learned:{p}"),
         }
@@ -83,6 +88,7 @@ impl PolicyKind {
     ) -> Result<Box<dyn Policy>, AgentError> {
         match self {
             PolicyKind::Random => Ok(Box::new(RandomPolicy::new(robot, seed))),
+            PolicyKind::Uniform => Ok(Box::new(crate::random::UniformPolicy::new(seed))),
             PolicyKind::Frontier => Ok(Box::new(FrontierPolicy::new(robot, frontier.clone()))),
             PolicyKind::Learned(path) => Ok(Box::new(crate::learned::LearnedPolicy::load(
                 std::path::Path::new(path),

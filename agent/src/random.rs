@@ -81,6 +81,33 @@ impl Policy for RandomPolicy {
     }
 }
 
+/// HouseExpo's gym baseline (`action_space.sample()`): uniform actions, no wall avoidance.
+pub struct UniformPolicy {
+    rng: ChaCha8Rng,
+}
+
+impl UniformPolicy {
+    pub fn new(seed: u64) -> Self {
+        UniformPolicy {
+            rng: ChaCha8Rng::seed_from_u64(seed),
+        }
+    }
+}
+
+impl Policy for UniformPolicy {
+    fn act(&mut self, _obs: &Observation) -> Action {
+        match self.rng.random_range(0..3u8) {
+            0 => Action::Forward,
+            1 => Action::Left,
+            _ => Action::Right,
+        }
+    }
+
+    fn name(&self) -> String {
+        "uniform".into()
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -130,5 +157,11 @@ mod tests {
         let mut p = RandomPolicy::new(robot, 3);
         let turns: Vec<_> = (0..20).map(|_| p.act(&facing)).collect();
         assert!(turns.iter().all(|&t| t == turns[0] && t != Action::Forward));
+        // The uniform baseline walks into the wall a third of the time.
+        let mut u = UniformPolicy::new(3);
+        let f = (0..300)
+            .filter(|_| u.act(&facing) == Action::Forward)
+            .count();
+        assert!((70..130).contains(&f), "{f} forwards of 300");
     }
 }

@@ -16,7 +16,7 @@ pub struct Args {
     /// Use only the first K plans of the split.
     #[arg(long)]
     limit: Option<usize>,
-    /// Comma-separated: random, frontier, learned:PATH (policy.bpk or its folder).
+    /// Comma-separated: random, uniform, frontier, learned:PATH (policy.bpk or its folder).
     #[arg(long, default_value = "random,frontier")]
     policies: String,
     /// Step budget of every episode.
