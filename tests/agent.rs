@@ -24,6 +24,8 @@ fn tiny_config(dir: &Path) -> String {
     v["epochs"] = 2.into();
     v["checkpoint_every"] = 1.into();
     v["env"]["max_steps"] = 30.into();
+    let sim = Path::new(env!("CARGO_MANIFEST_DIR")).join("configs/sim/gan-slam.json");
+    v["sim"] = sim.display().to_string().into();
     let p = dir.join("ppo.json");
     std::fs::write(&p, serde_json::to_vec(&v).unwrap()).unwrap();
     p.display().to_string()
@@ -119,6 +121,44 @@ fn train_agent_resumes_and_eval_agent_scores_every_policy() {
         assert!(c.iter().all(|&x| x > 0.0 && x <= 1.0), "{s}");
         let mean = c.iter().sum::<f64>() / 3.0;
         assert!((mean - s["mean"].as_f64().unwrap()).abs() < 1e-12);
+    }
+
+    // `generate` drives its agents with the learned policy.
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let text = std::fs::read_to_string(root.join("configs/generate/gan-slam.json")).unwrap();
+    let mut g: serde_json::Value = serde_json::from_str(&text).unwrap();
+    g["sim"] = root
+        .join("configs/sim/gan-slam.json")
+        .display()
+        .to_string()
+        .into();
+    g["augment"]["size"] = 64.into();
+    g["agents"] =
+        serde_json::json!([{ "policy": format!("learned:{out_s}"), "steps": 25, "severity": 0.5 }]);
+    let gcfg = dir.path().join("gen.json");
+    std::fs::write(&gcfg, serde_json::to_vec(&g).unwrap()).unwrap();
+    let data = dir.path().join("data");
+    let o = run(&[
+        "generate",
+        "--plans",
+        "houseexpo/samples",
+        "--limit",
+        "2",
+        "--config",
+        &gcfg.display().to_string(),
+        "--out",
+        &data.display().to_string(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let manifest = std::fs::read_to_string(data.join("manifest.jsonl")).unwrap();
+    let lines: Vec<serde_json::Value> = manifest
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    assert_eq!(lines.len(), 2);
+    for l in &lines {
+        assert_eq!(l["policy"], format!("learned:{out_s}"));
+        assert_eq!(l["steps"], 25);
     }
 }
 

@@ -36,7 +36,7 @@ pub fn train_device() -> Device {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct PpoConfig {
-    /// Simulator config file (relative paths: to the working directory, else to this file).
+    /// Simulator config file (a relative path is relative to this config file's folder).
     pub sim: String,
     pub seed: u64,
     /// Environments stepped in parallel.
@@ -129,17 +129,14 @@ impl PpoConfig {
         Ok(())
     }
 
-    /// The simulator config file this config names, resolved as documented.
+    /// The simulator config file this config names: a relative path is relative to the
+    /// config file's folder (as in the generator's configs).
     pub fn sim_path(&self, config_path: &Path) -> PathBuf {
         let p = PathBuf::from(&self.sim);
-        if p.is_absolute() || p.exists() {
+        if p.is_absolute() {
             return p;
         }
-        config_path
-            .parent()
-            .map(|d| d.join(&p))
-            .filter(|q| q.exists())
-            .unwrap_or(p)
+        config_path.parent().map(|d| d.join(&p)).unwrap_or(p)
     }
 
     pub fn samples_per_update(&self) -> u64 {
