@@ -34,6 +34,14 @@ fn one_thread<T: Send>(f: impl FnOnce() -> T + Send) -> T {
         .install(f)
 }
 
+/// CPU time of the calling thread in seconds (Linux `/proc/thread-self/schedstat`, ns on CPU),
+/// so that time the shared box gives to other processes is not counted; `None` elsewhere.
+fn thread_cpu_seconds() -> Option<f64> {
+    let s = std::fs::read_to_string("/proc/thread-self/schedstat").ok()?;
+    let ns: f64 = s.split_whitespace().next()?.parse().ok()?;
+    Some(ns * 1e-9)
+}
+
 fn median(mut v: Vec<f64>) -> f64 {
     v.sort_by(f64::total_cmp);
     v[v.len() / 2]
@@ -164,7 +172,8 @@ fn crop(p: &[[f32; 3]]) -> Vec<[f32; 3]> {
 }
 
 /// Per-scan odometry time on full-resolution synthetic VLP-16 sweeps (0.2° azimuth, 28,800
-/// beams) in an indoor flat, one thread, DLO defaults.
+/// beams) in an indoor flat, one thread, DLO defaults. Wall time (`ms_*`, what the stage split
+/// uses) and the thread's CPU time (`cpu_ms_*`, immune to other load on a shared box).
 #[test]
 #[ignore]
 fn bench_vlp16_odometry() {
@@ -192,9 +201,51 @@ fn bench_vlp16_odometry() {
     ];
     let w = World3::from_polygon(&poly, 2.7, boxes).expect("world");
     let wp = [[2.0, 2.0], [9.5, 2.0], [9.5, 3.2], [4.5, 3.2], [4.5, 8.0]];
-    let truth = waypoint_trajectory(&wp, 0.8, 0.1, 0.1, 0.5f64.to_radians(), 2);
+    run_vlp16("vlp16_odometry", &w, &wp, 0.5f64.to_radians());
+}
+
+/// The size: a VLP-16 in a 48 × 36 m L-shaped hall (9 m high, rack rows and pillars) leaves ≈ 7,500
+/// points after the 0.25 m voxel grid. Same settings as `bench_vlp16_odometry`.
+#[test]
+#[ignore]
+fn bench_vlp16_odometry_large() {
+    let poly = [
+        [0.0, 0.0],
+        [48.0, 0.0],
+        [48.0, 21.6],
+        [31.2, 21.6],
+        [31.2, 36.0],
+        [0.0, 36.0],
+    ];
+    let mut boxes = Vec::new();
+    // Rack rows and pillars: vertical structure at every range, as in a warehouse.
+    for (row, y) in [(0, 13.2), (1, 28.8)] {
+        for i in 0..5 - 2 * row {
+            let x = 6.0 + 7.8 * i as f64;
+            boxes.push(Aabb {
+                min: [x, y, 0.0],
+                max: [x + 3.0, y + 1.2, 2.5],
+            });
+        }
+    }
+    for i in 0..4 {
+        for j in 0..2 {
+            let (x, y) = (3.6 + 36.0 * j as f64, 3.6 + 4.8 * i as f64);
+            boxes.push(Aabb {
+                min: [x, y, 0.0],
+                max: [x + 0.5, y + 0.5, 9.0],
+            });
+        }
+    }
+    let w = World3::from_polygon(&poly, 9.0, boxes).expect("world");
+    let wp = [[7.2, 8.0], [26.4, 8.0], [26.4, 10.0], [17.6, 10.0]];
+    run_vlp16("vlp16_odometry_large", &w, &wp, 0.5f64.to_radians());
+}
+
+fn run_vlp16(name: &str, w: &World3, wp: &[[f64; 2]], tilt: f64) {
+    let truth = waypoint_trajectory(wp, 0.8, 0.1, 0.1, tilt, 2);
     let clouds = simulate(
-        &w,
+        w,
         &truth,
         &Vlp16Config {
             seed: 1,
@@ -207,15 +258,27 @@ fn bench_vlp16_odometry() {
     let mut npts = Vec::new();
     let mut se = 0.0;
     let mut stages = [0.0f64; 6];
+    let (mut s2s_it, mut s2m_it) = (0usize, 0usize);
+    let mut cpu_ms = Vec::new();
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(1)
         .build()
         .expect("rayon pool");
     for (c, t) in clouds.iter().zip(&truth) {
-        let s = pool.install(|| odo.process(c)).expect("odometry");
+        let (s, cpu) = pool.install(|| {
+            let c0 = thread_cpu_seconds();
+            let s = odo.process(c);
+            (s, thread_cpu_seconds().zip(c0).map(|(b, a)| b - a))
+        });
+        let s = s.expect("odometry");
+        if let Some(cpu) = cpu {
+            cpu_ms.push(cpu * 1e3);
+        }
         for (a, b) in stages.iter_mut().zip(s.stage_seconds) {
             *a += b * 1e3 / clouds.len() as f64;
         }
+        s2s_it += s.s2s_iterations;
+        s2m_it += s.s2m_iterations;
         times.push(s.seconds * 1e3);
         npts.push(s.filtered_points as f64);
         let e = truth[0] * s.world_from_sensor;
@@ -224,7 +287,7 @@ fn bench_vlp16_odometry() {
     let n = times.len();
     let mean = times.iter().sum::<f64>() / n as f64;
     println!(
-        "BENCH {{\"name\":\"vlp16_odometry\",\"scans\":{n},\"raw_points\":{},\"filtered_points_median\":{},\"ms_median\":{:.3},\"ms_mean\":{mean:.3},\"ms_p90\":{:.3},\"keyframes\":{},\"ate_m\":{:.4},\"stage_ms_mean\":{:?}}}",
+        "BENCH {{\"name\":\"{name}\",\"scans\":{n},\"raw_points\":{},\"filtered_points_median\":{},\"ms_median\":{:.3},\"ms_mean\":{mean:.3},\"ms_p90\":{:.3},\"cpu_ms_median\":{:.3},\"cpu_ms_mean\":{:.3},\"keyframes\":{},\"ate_m\":{:.4},\"s2s_iterations_mean\":{:.2},\"s2m_iterations_mean\":{:.2},\"stage_ms_mean\":{:?}}}",
         clouds[0].len(),
         median(npts),
         median(times.clone()),
@@ -233,8 +296,16 @@ fn bench_vlp16_odometry() {
             t.sort_by(f64::total_cmp);
             t[(n * 9) / 10]
         },
+        if cpu_ms.is_empty() {
+            f64::NAN
+        } else {
+            median(cpu_ms.clone())
+        },
+        cpu_ms.iter().sum::<f64>() / cpu_ms.len().max(1) as f64,
         odo.num_keyframes(),
         (se / n as f64).sqrt(),
+        s2s_it as f64 / n as f64,
+        s2m_it as f64 / n as f64,
         stages.map(|v| (v * 1000.0).round() / 1000.0)
     );
 }
@@ -248,7 +319,9 @@ fn micro_knn() {
         return;
     };
     let pts = voxel_grid(&read_cloud(&dir.join("source.ply")).expect("ply"), 0.25);
+    let tb = Instant::now();
     let tree = slam::lidar3d::cov::build_tree(&pts).expect("tree");
+    let t_build = tb.elapsed().as_secs_f64();
     let t0 = Instant::now();
     let mut s = 0usize;
     for p in &pts {
@@ -269,9 +342,25 @@ fn micro_knn() {
     let t2 = Instant::now();
     let c = one_thread(|| slam::lidar3d::cov::covariances(&pts, &tree, 10));
     let t3 = Instant::now();
+    // The voxel-hash path CovCloud uses, against the tree-only path: same neighbours.
+    let cloud = CovCloud::new(pts.clone(), 10).expect("cloud");
+    let t4 = Instant::now();
+    let cg =
+        one_thread(|| slam::lidar3d::cov::covariances_with(&pts, &tree, cloud.grid.as_ref(), 10));
+    let t5 = Instant::now();
+    let max_diff = c
+        .iter()
+        .zip(&cg)
+        .map(|(a, b)| (a - b).abs().max())
+        .fold(0.0, f64::max);
     println!(
-        "n={} knn10 {:.3} us/q, nn1 {:.3} us/q, covs {:.3} us/pt {s} {}",
+        "covs via voxel hash {:.3} us/pt (max |Δ| vs tree {max_diff:.1e})",
+        (t5 - t4).as_secs_f64() * 1e6 / pts.len() as f64
+    );
+    println!(
+        "n={} tree build {:.3} us/pt, knn10 {:.3} us/q, nn1 {:.3} us/q, covs {:.3} us/pt {s} {}",
         pts.len(),
+        t_build * 1e6 / pts.len() as f64,
         (t1 - t0).as_secs_f64() * 1e6 / pts.len() as f64,
         (t2 - t1).as_secs_f64() * 1e6 / pts.len() as f64,
         (t3 - t2).as_secs_f64() * 1e6 / pts.len() as f64,

@@ -7,6 +7,7 @@ use nalgebra::{Isometry3, Matrix3, Vector3};
 use rayon::prelude::*;
 
 use super::Point;
+use super::nngrid::{Lookup, NnGrid, TopK};
 
 /// Below this many neighbours a covariance is degenerate: identity is used (small_gicp).
 const MIN_NEIGHBOURS: usize = 5;
@@ -27,6 +28,8 @@ pub struct CovCloud {
     pub points: Vec<Point>,
     pub tree: Tree,
     pub covs: Vec<Matrix3<f64>>,
+    /// Voxel hash for GICP's nearest-neighbour queries (the tree answers what it cannot).
+    pub grid: Option<NnGrid>,
 }
 
 impl std::fmt::Debug for CovCloud {
@@ -46,14 +49,44 @@ impl CovCloud {
     /// Builds the tree and computes covariances from the `k` nearest neighbours.
     pub fn new(points: Vec<Point>, k: usize) -> Result<Self, CovError> {
         let tree = build_tree(&points)?;
-        let covs = covariances(&points, &tree, k);
-        Ok(CovCloud { points, tree, covs })
+        let grid = build_grid(&points, &tree);
+        let covs = covariances_with(&points, &tree, grid.as_ref(), k);
+        Ok(CovCloud {
+            points,
+            tree,
+            covs,
+            grid,
+        })
     }
 
     /// From points with already known covariances (e.g. a submap of cached keyframes).
     pub fn with_covs(points: Vec<Point>, covs: Vec<Matrix3<f64>>) -> Result<Self, CovError> {
         let tree = build_tree(&points)?;
-        Ok(CovCloud { points, tree, covs })
+        let grid = build_grid(&points, &tree);
+        Ok(CovCloud {
+            points,
+            tree,
+            covs,
+            grid,
+        })
+    }
+
+    /// Index of the nearest point to `q` if it is within `sqrt(max_d2)` (exact).
+    #[inline]
+    pub fn nearest_within(&self, q: &Point, max_d2: f32) -> Option<usize> {
+        if let Some(g) = &self.grid {
+            match g.nearest_within(q, max_d2) {
+                Lookup::Found(i, _) => return Some(i as usize),
+                Lookup::None => return None,
+                Lookup::Unknown => {}
+            }
+        }
+        let nn = self
+            .tree
+            .query(q)
+            .nearest_one::<SquaredEuclidean<f32>>()
+            .execute();
+        (nn.distance <= max_d2).then_some(nn.item as usize)
     }
 
     pub fn len(&self) -> usize {
@@ -81,36 +114,93 @@ impl CovCloud {
     }
 }
 
+/// A voxel hash whose cell edge is the median distance to the 16th nearest neighbour (of a
+/// sample): ~10–20 points per cell whatever the density, also in a submap where several
+/// keyframes overlap, so most queries touch 1–4 cells. `None` for small clouds, where the tree
+/// is as fast.
+fn build_grid(points: &[Point], tree: &Tree) -> Option<NnGrid> {
+    const SAMPLES: usize = 32;
+    if points.len() < 4 * SAMPLES {
+        return None;
+    }
+    let step = points.len() / SAMPLES;
+    const KTH: usize = 16;
+    let kth = NonZeroUsize::new(KTH + 1)?;
+    let mut d: Vec<f32> = (0..SAMPLES)
+        .filter_map(|i| {
+            let nn = tree
+                .query(&points[i * step])
+                .nearest_n::<SquaredEuclidean<f32>>(kth)
+                .execute();
+            nn.get(KTH).map(|r| r.distance)
+        })
+        .collect();
+    if d.len() < SAMPLES / 2 {
+        return None;
+    }
+    let mid = d.len() / 2;
+    let (_, s2, _) = d.select_nth_unstable_by(mid, f32::total_cmp);
+    let edge = (*s2 as f64).sqrt();
+    NnGrid::new(points, edge.max(1e-3))
+}
+
 /// Per-point covariances: sample covariance of the `k` nearest neighbours (the point included),
 /// its eigenvalues replaced by (1e-3, 1, 1) ascending: a unit disc with the normal along the
 /// smallest eigenvector. Parallel over points.
 pub fn covariances(points: &[Point], tree: &Tree, k: usize) -> Vec<Matrix3<f64>> {
-    let k = NonZeroUsize::new(k.max(1)).unwrap_or(NonZeroUsize::MIN);
+    covariances_with(points, tree, None, k)
+}
+
+/// As [`covariances`], with the neighbours taken from the voxel hash where it can prove them
+/// exact (most points: cells hold ~16 points, k is 10–20) and from the tree otherwise.
+pub fn covariances_with(
+    points: &[Point],
+    tree: &Tree,
+    grid: Option<&NnGrid>,
+    k: usize,
+) -> Vec<Matrix3<f64>> {
+    let k = k.max(1);
+    let kk = NonZeroUsize::new(k).unwrap_or(NonZeroUsize::MIN);
     points
         .par_iter()
         .with_min_len(256)
-        .map(|p| {
-            let nn = tree
-                .query(p)
-                .nearest_n::<SquaredEuclidean<f32>>(k)
-                .execute();
-            if nn.len() < MIN_NEIGHBOURS {
-                return Matrix3::identity();
-            }
-            let mut sum = Vector3::zeros();
-            let mut sum2 = Matrix3::zeros();
-            for r in &nn {
-                let q = points[r.item as usize];
-                let v = Vector3::new(q[0] as f64, q[1] as f64, q[2] as f64);
-                sum += v;
-                sum2 += v * v.transpose();
-            }
-            let n = nn.len() as f64;
-            let mean = sum / n;
-            let c = sum2 / n - mean * mean.transpose();
-            plane_regularise(&c)
-        })
+        .map_init(
+            || TopK::new(k),
+            |top, p| {
+                if let Some(g) = grid
+                    && g.knn(p, top)
+                {
+                    return covariance_of(points, top.indices().iter().map(|&i| i as usize));
+                }
+                let nn = tree
+                    .query(p)
+                    .nearest_n::<SquaredEuclidean<f32>>(kk)
+                    .execute();
+                covariance_of(points, nn.iter().map(|r| r.item as usize))
+            },
+        )
         .collect()
+}
+
+/// Plane-regularised sample covariance of the given neighbours (identity below
+/// `MIN_NEIGHBOURS`).
+fn covariance_of(points: &[Point], nn: impl ExactSizeIterator<Item = usize>) -> Matrix3<f64> {
+    let n = nn.len();
+    if n < MIN_NEIGHBOURS {
+        return Matrix3::identity();
+    }
+    let mut sum = Vector3::zeros();
+    let mut sum2 = Matrix3::zeros();
+    for j in nn {
+        let q = points[j];
+        let v = Vector3::new(q[0] as f64, q[1] as f64, q[2] as f64);
+        sum += v;
+        sum2 += v * v.transpose();
+    }
+    let n = n as f64;
+    let mean = sum / n;
+    let c = sum2 / n - mean * mean.transpose();
+    plane_regularise(&c)
 }
 
 /// `V diag(eps, 1, 1) Vᵀ` with V the eigenvectors of `c` (ascending eigenvalues), i.e.

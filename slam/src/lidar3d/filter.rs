@@ -1,6 +1,7 @@
 //! DLO's preprocessing: drop non-finite points, remove the crop cube around the sensor, voxelise.
 
 use super::Point;
+use super::keymap::KeyMap;
 
 /// Removes non-finite points and every point inside the axis-aligned cube of half-size `half`
 /// around the sensor (PCL `CropBox`, `setNegative(true)`, min −s, max +s, as DLO): a point is
@@ -18,40 +19,46 @@ pub fn crop_box(points: &[Point], half: f32) -> Vec<Point> {
 /// Voxel grid: one point per occupied voxel of edge `leaf`, the centroid of its points (PCL
 /// `VoxelGrid`). The output is ordered by voxel key, so the same input gives the same bytes.
 /// Non-finite points are dropped; `leaf <= 0` returns the finite points unchanged.
+///
+/// Points are accumulated in a hash map and only the occupied voxels are sorted: a sweep has
+/// ~4–10 points per voxel, so this sorts a few thousand keys instead of every point.
 pub fn voxel_grid(points: &[Point], leaf: f64) -> Vec<Point> {
     let finite = points.iter().filter(|p| p.iter().all(|v| v.is_finite()));
     if leaf <= 0.0 || !leaf.is_finite() {
         return finite.copied().collect();
     }
     let inv = 1.0 / leaf;
-    // 21 bits per axis: ±2^20 voxels, i.e. ±262 km at 0.25 m; farther points are clamped.
-    const B: i64 = 1 << 20;
-    let key = |p: &Point| -> u64 {
-        let k = |v: f32| ((v as f64 * inv).floor() as i64).clamp(-B, B - 1) + B;
-        ((k(p[0]) as u64) << 42) | ((k(p[1]) as u64) << 21) | k(p[2]) as u64
-    };
-    let mut keyed: Vec<(u64, Point)> = finite.map(|p| (key(p), *p)).collect();
-    keyed.sort_unstable_by_key(|kp| kp.0);
-    let mut out = Vec::new();
-    let mut i = 0;
-    while i < keyed.len() {
-        let k = keyed[i].0;
-        let mut s = [0f64; 3];
-        let mut n = 0usize;
-        while i < keyed.len() && keyed[i].0 == k {
-            for (a, v) in s.iter_mut().zip(keyed[i].1) {
-                *a += v as f64;
-            }
-            n += 1;
-            i += 1;
+    let mut slot_of: KeyMap<u32> = KeyMap::default();
+    slot_of.reserve(points.len() / 4);
+    // (key, coordinate sums, count) per occupied voxel, in order of first appearance.
+    let mut voxels: Vec<(u64, [f64; 3], u32)> = Vec::with_capacity(points.len() / 4);
+    for p in finite {
+        let key = voxel_key(p, inv);
+        let slot = *slot_of.entry(key).or_insert_with(|| {
+            voxels.push((key, [0.0; 3], 0));
+            (voxels.len() - 1) as u32
+        });
+        let v = &mut voxels[slot as usize];
+        for (a, c) in v.1.iter_mut().zip(p) {
+            *a += *c as f64;
         }
-        out.push([
-            (s[0] / n as f64) as f32,
-            (s[1] / n as f64) as f32,
-            (s[2] / n as f64) as f32,
-        ]);
+        v.2 += 1;
     }
-    out
+    voxels.sort_unstable_by_key(|v| v.0);
+    voxels
+        .iter()
+        .map(|(_, s, n)| {
+            let n = *n as f64;
+            [(s[0] / n) as f32, (s[1] / n) as f32, (s[2] / n) as f32]
+        })
+        .collect()
+}
+
+/// 21 bits per axis: ±2^20 voxels, i.e. ±262 km at 0.25 m; farther points are clamped.
+fn voxel_key(p: &Point, inv: f64) -> u64 {
+    const B: i64 = 1 << 20;
+    let k = |v: f32| ((v as f64 * inv).floor() as i64).clamp(-B, B - 1) + B;
+    ((k(p[0]) as u64) << 42) | ((k(p[1]) as u64) << 21) | k(p[2]) as u64
 }
 
 #[cfg(test)]

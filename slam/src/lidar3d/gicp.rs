@@ -5,14 +5,11 @@
 //! of T aᵢ within `max_correspondence_distance`. Update `T ← [exp(ω) | v] · T`, for which the
 //! residual Jacobian is `[skew(T a) | −I]`.
 
-use nalgebra::{
-    Isometry3, Matrix3, Matrix3x6, Matrix6, Point3, Translation3, UnitQuaternion, Vector3, Vector6,
-};
+use nalgebra::{Isometry3, Matrix3, Matrix6, Translation3, UnitQuaternion, Vector3, Vector6};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 use super::cov::CovCloud;
-use kiddo::SquaredEuclidean;
 
 /// Registration settings. Defaults are small_gicp's (`registration_helper.hpp`,
 /// `optimizer.hpp`, `termination_criteria.hpp`).
@@ -77,12 +74,47 @@ struct Lin {
     n: usize,
 }
 
-fn p64(p: &[f32; 3]) -> Point3<f64> {
-    Point3::new(p[0] as f64, p[1] as f64, p[2] as f64)
+/// One chunk's share of the normal equations in 3×3 blocks. With J = [S | −I], S = skew(Ta):
+/// JᵀMJ = [[SᵀMS, −SᵀM], [−MS, M]] and JᵀMe = [SᵀMe, −Me], so each point costs two 3×3
+/// products instead of a 6×3·3×6 one.
+struct Blocks {
+    ww: Matrix3<f64>,
+    ms: Matrix3<f64>,
+    m: Matrix3<f64>,
+    gw: Vector3<f64>,
+    gv: Vector3<f64>,
+    e: f64,
+    n: usize,
+}
+
+impl Blocks {
+    fn zero() -> Self {
+        Blocks {
+            ww: Matrix3::zeros(),
+            ms: Matrix3::zeros(),
+            m: Matrix3::zeros(),
+            gw: Vector3::zeros(),
+            gv: Vector3::zeros(),
+            e: 0.0,
+            n: 0,
+        }
+    }
+}
+
+fn v64(p: &[f32; 3]) -> Vector3<f64> {
+    Vector3::new(p[0] as f64, p[1] as f64, p[2] as f64)
 }
 
 fn skew(v: &Vector3<f64>) -> Matrix3<f64> {
     Matrix3::new(0.0, -v.z, v.y, v.z, 0.0, -v.x, -v.y, v.x, 0.0)
+}
+
+/// `t` as a rotation matrix and translation: ~2× cheaper per point than the quaternion form.
+fn rt(t: &Isometry3<f64>) -> (Matrix3<f64>, Vector3<f64>) {
+    (
+        t.rotation.to_rotation_matrix().into_inner(),
+        t.translation.vector,
+    )
 }
 
 /// Finds correspondences at `t` and builds the normal equations. Chunks are reduced in a fixed
@@ -94,76 +126,82 @@ fn linearize(
     max_d2: f64,
     corr: &mut [Corr],
 ) -> Lin {
-    let r = t.rotation.to_rotation_matrix().into_inner();
-    let parts: Vec<Lin> = source
+    let (r, tr) = rt(t);
+    let rt_ = r.transpose();
+    // The f32 search radius is widened a hair; the exact f64 test below decides.
+    let max_d2_f32 = (max_d2 * (1.0 + 1e-5)) as f32;
+    let parts: Vec<Blocks> = source
         .points
         .par_chunks(CHUNK)
         .zip(source.covs.par_chunks(CHUNK))
         .zip(corr.par_chunks_mut(CHUNK))
         .map(|((pts, covs), cs)| {
-            let mut lin = Lin {
-                h: Matrix6::zeros(),
-                g: Vector6::zeros(),
-                e: 0.0,
-                n: 0,
-            };
+            let mut acc = Blocks::zero();
             for ((a, ca), c) in pts.iter().zip(covs).zip(cs.iter_mut()) {
-                let q = t * p64(a);
+                c.target = NO_MATCH;
+                let q = r * v64(a) + tr;
                 let qf = [q.x as f32, q.y as f32, q.z as f32];
-                let nn = target
-                    .tree
-                    .query(&qf)
-                    .nearest_one::<SquaredEuclidean<f32>>()
-                    .execute();
-                let j = nn.item as usize;
-                let Some(b) = target.points.get(j) else {
-                    c.target = NO_MATCH;
+                let Some(j) = target.nearest_within(&qf, max_d2_f32) else {
                     continue;
                 };
-                let b = p64(b);
-                let e = b - q;
+                let (Some(b), Some(cb)) = (target.points.get(j), target.covs.get(j)) else {
+                    continue;
+                };
+                let e = v64(b) - q;
                 if e.norm_squared() > max_d2 {
-                    c.target = NO_MATCH;
                     continue;
                 }
-                let rcr = target.covs[j] + r * ca * r.transpose();
-                let Some(m) = rcr.try_inverse() else {
-                    c.target = NO_MATCH;
+                let Some(m) = (cb + r * ca * rt_).try_inverse() else {
                     continue;
                 };
                 c.target = j as u32;
                 c.m = m;
-                let mut jac = Matrix3x6::zeros();
-                jac.fixed_view_mut::<3, 3>(0, 0).copy_from(&skew(&q.coords));
-                jac.fixed_view_mut::<3, 3>(0, 3)
-                    .copy_from(&(-Matrix3::identity()));
-                let jtm = jac.transpose() * m;
-                lin.h += jtm * jac;
-                lin.g += jtm * e;
-                lin.e += 0.5 * e.dot(&(m * e));
-                lin.n += 1;
+                let s = skew(&q);
+                let ms = m * s;
+                let me = m * e;
+                // Sᵀ = −S.
+                acc.ww -= s * ms;
+                acc.ms += ms;
+                acc.m += m;
+                acc.gw += me.cross(&q);
+                acc.gv -= me;
+                acc.e += 0.5 * e.dot(&me);
+                acc.n += 1;
             }
-            lin
+            acc
         })
         .collect();
-    let mut total = Lin {
-        h: Matrix6::zeros(),
-        g: Vector6::zeros(),
-        e: 0.0,
-        n: 0,
-    };
+    let mut total = Blocks::zero();
     for p in parts {
-        total.h += p.h;
-        total.g += p.g;
+        total.ww += p.ww;
+        total.ms += p.ms;
+        total.m += p.m;
+        total.gw += p.gw;
+        total.gv += p.gv;
         total.e += p.e;
         total.n += p.n;
     }
-    total
+    let mut h = Matrix6::zeros();
+    h.fixed_view_mut::<3, 3>(0, 0).copy_from(&total.ww);
+    h.fixed_view_mut::<3, 3>(0, 3)
+        .copy_from(&(-total.ms.transpose()));
+    h.fixed_view_mut::<3, 3>(3, 0).copy_from(&(-total.ms));
+    h.fixed_view_mut::<3, 3>(3, 3).copy_from(&total.m);
+    let mut g = Vector6::zeros();
+    g.fixed_rows_mut::<3>(0).copy_from(&total.gw);
+    g.fixed_rows_mut::<3>(3).copy_from(&total.gv);
+    Lin {
+        h,
+        g,
+        e: total.e,
+        n: total.n,
+    }
 }
 
 /// Cost at `t` with the correspondences and Mahalanobis matrices of the last linearisation
 /// (small_gicp's `compute_error`).
 fn error(source: &CovCloud, target: &CovCloud, t: &Isometry3<f64>, corr: &[Corr]) -> f64 {
+    let (r, tr) = rt(t);
     let parts: Vec<f64> = source
         .points
         .par_chunks(CHUNK)
@@ -171,10 +209,10 @@ fn error(source: &CovCloud, target: &CovCloud, t: &Isometry3<f64>, corr: &[Corr]
         .map(|(pts, cs)| {
             let mut s = 0.0;
             for (a, c) in pts.iter().zip(cs) {
-                if c.target == NO_MATCH {
+                let Some(b) = target.points.get(c.target as usize) else {
                     continue;
-                }
-                let e = p64(&target.points[c.target as usize]) - t * p64(a);
+                };
+                let e = v64(b) - (r * v64(a) + tr);
                 s += 0.5 * e.dot(&(c.m * e));
             }
             s
@@ -225,6 +263,8 @@ pub fn align(
         e: 0.0,
         n: 0,
     };
+    // Cost at `t` with the last correspondences, kept so no extra pass is needed at the end.
+    let mut cost = 0.0;
     if source.is_empty() || target.is_empty() {
         return GicpResult {
             target_from_source: t,
@@ -238,6 +278,7 @@ pub fn align(
     for it in 0..params.max_iterations {
         iterations = it + 1;
         let lin = linearize(source, target, &t, max_d2, &mut corr);
+        cost = lin.e;
         let mut success = false;
         for _ in 0..params.max_inner_iterations.max(1) {
             let damped = lin.h + Matrix6::identity() * lambda;
@@ -251,6 +292,7 @@ pub fn align(
                 converged = delta.fixed_rows::<3>(0).norm() <= params.rotation_eps
                     && delta.fixed_rows::<3>(3).norm() <= params.translation_eps;
                 t = t_new;
+                cost = e_new;
                 lambda /= params.lambda_factor;
                 success = true;
                 break;
@@ -269,7 +311,7 @@ pub fn align(
         converged,
         iterations,
         num_inliers: last.n,
-        error: error(source, target, &t, &corr),
+        error: cost,
         hessian: last.h,
     }
 }
