@@ -342,20 +342,36 @@ fn micro_knn() {
     let t2 = Instant::now();
     let c = one_thread(|| slam::lidar3d::cov::covariances(&pts, &tree, 10));
     let t3 = Instant::now();
-    // The voxel-hash path CovCloud uses, against the tree-only path: same neighbours.
+    // The voxel-hash path CovCloud uses, against the tree-only path: same neighbours. Best of
+    // 5 on one thread each, alternating, since one shot on a shared box is noise.
     let cloud = CovCloud::new(pts.clone(), 10).expect("cloud");
-    let t4 = Instant::now();
-    let cg =
-        one_thread(|| slam::lidar3d::cov::covariances_with(&pts, &tree, cloud.grid.as_ref(), 10));
-    let t5 = Instant::now();
+    let (mut best_tree, mut best_grid) = (f64::INFINITY, f64::INFINITY);
+    let mut cg = Vec::new();
+    for _ in 0..5 {
+        let (ct, tt) = one_thread(|| {
+            let t = Instant::now();
+            let c = slam::lidar3d::cov::covariances(&pts, &tree, 10);
+            (c, t.elapsed().as_secs_f64())
+        });
+        let (g, tg) = one_thread(|| {
+            let t = Instant::now();
+            let c = slam::lidar3d::cov::covariances_with(&pts, &tree, cloud.grid.as_ref(), 10);
+            (c, t.elapsed().as_secs_f64())
+        });
+        best_tree = best_tree.min(tt);
+        best_grid = best_grid.min(tg);
+        assert_eq!(ct.len(), g.len());
+        cg = g;
+    }
     let max_diff = c
         .iter()
         .zip(&cg)
         .map(|(a, b)| (a - b).abs().max())
         .fold(0.0, f64::max);
     println!(
-        "covs via voxel hash {:.3} us/pt (max |Δ| vs tree {max_diff:.1e})",
-        (t5 - t4).as_secs_f64() * 1e6 / pts.len() as f64
+        "covs best of 5: tree {:.3} us/pt, voxel hash {:.3} us/pt (max |Δ| {max_diff:.1e})",
+        best_tree * 1e6 / pts.len() as f64,
+        best_grid * 1e6 / pts.len() as f64
     );
     println!(
         "n={} tree build {:.3} us/pt, knn10 {:.3} us/q, nn1 {:.3} us/q, covs {:.3} us/pt {s} {}",
