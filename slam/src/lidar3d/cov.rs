@@ -114,17 +114,19 @@ impl CovCloud {
     }
 }
 
-/// A voxel hash whose cell edge is the median distance to the 16th nearest neighbour (of a
-/// sample): ~10–20 points per cell whatever the density, also in a submap where several
-/// keyframes overlap, so most queries touch 1–4 cells. `None` for small clouds, where the tree
-/// is as fast.
+/// A voxel hash whose cell edge is the median distance to the 24th nearest neighbour (of a
+/// sample): ~20–30 points per cell whatever the density, also in a submap where several
+/// keyframes overlap. Then a 10- or 20-NN ball nearly always fits the 3×3×3 block (the tree is
+/// rarely asked) and a correspondence query touches 1–4 cells; smaller cells (8th, 16th
+/// neighbour) measured slower on VLP-16 sweeps. `None` for small clouds, where the tree is as
+/// fast.
 fn build_grid(points: &[Point], tree: &Tree) -> Option<NnGrid> {
     const SAMPLES: usize = 32;
     if points.len() < 4 * SAMPLES {
         return None;
     }
     let step = points.len() / SAMPLES;
-    const KTH: usize = 16;
+    const KTH: usize = 24;
     let kth = NonZeroUsize::new(KTH + 1)?;
     let mut d: Vec<f32> = (0..SAMPLES)
         .filter_map(|i| {
@@ -152,7 +154,7 @@ pub fn covariances(points: &[Point], tree: &Tree, k: usize) -> Vec<Matrix3<f64>>
 }
 
 /// As [`covariances`], with the neighbours taken from the voxel hash where it can prove them
-/// exact (most points: cells hold ~16 points, k is 10–20) and from the tree otherwise.
+/// exact (most points: cells hold ~20–30 points, k is 10–20) and from the tree otherwise.
 pub fn covariances_with(
     points: &[Point],
     tree: &Tree,
