@@ -17,7 +17,14 @@ fn demo_runs_every_stage_and_writes_the_report() {
     assert!(o.status.success(), "{stderr}");
 
     let report = std::fs::read_to_string(out.path().join("report.md")).unwrap();
-    for stage in ["render", "simulate", "generate", "eval", "map"] {
+    for stage in [
+        "render",
+        "simulate",
+        "generate",
+        "eval",
+        "map",
+        "eval-agent",
+    ] {
         let row = report
             .lines()
             .find(|l| l.starts_with(&format!("| {stage} |")))
@@ -36,6 +43,20 @@ fn demo_runs_every_stage_and_writes_the_report() {
     assert!(pictures >= 6, "{pictures} pictures in\n{report}");
     assert!(report.contains("fd_random_inception"), "{report}");
     assert!(report.contains("× real time"), "{report}");
+    // The exploration table scores all three policies on every bundled plan.
+    let explore: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(out.path().join("explore.json")).unwrap()).unwrap();
+    let scores = explore.as_array().unwrap();
+    assert_eq!(scores.len(), 3);
+    for s in scores {
+        assert_eq!(s["episodes"], 10, "{s}");
+        let m = s["mean"].as_f64().unwrap();
+        assert!(m > 0.05 && m <= 1.0, "{s}");
+    }
+    assert!(
+        report.contains("| learned:models/ppo-small/policy.bpk |"),
+        "{report}"
+    );
     // The cleaned map is a map_server map holding only trinary values.
     let clean = ogm::io::load_map(out.path().join("map/map_clean.yaml")).unwrap();
     let (_, free, occupied) = clean.to_trinary().counts();

@@ -26,6 +26,9 @@ pub struct Args {
     /// Shipped generator.
     #[arg(long, default_value = "models/cpu-small/generator.bpk")]
     model: PathBuf,
+    /// Shipped learned exploration policy.
+    #[arg(long, default_value = "models/ppo-small/policy.bpk")]
+    agent: PathBuf,
     /// Bundled CARMEN laser-log piece to map.
     #[arg(long, default_value = "slam/data/intel_head150.gfs.log")]
     log: PathBuf,
@@ -234,6 +237,28 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         super::map::run,
     );
 
+    // 6. Exploration policies, the shipped learned agent included, 200 steps on every plan.
+    let policies = format!("random,frontier,learned:{}", args.agent.display());
+    run_stage(
+        &mut stages,
+        "eval-agent",
+        words(&[
+            &"--plans",
+            &args.plans,
+            &"--split",
+            &"all",
+            &"--policies",
+            &policies,
+            &"--steps",
+            &"200",
+            &"--seed",
+            &seed,
+            &"--out",
+            &out.join("explore.json"),
+        ]),
+        super::eval_agent::run,
+    );
+
     let report = report_markdown(&args, &stages, t0.elapsed().as_secs_f64());
     let path = out.join("report.md");
     ogm::io::write_atomic(&path, report.as_bytes())
@@ -353,7 +378,33 @@ fn report_markdown(args: &Args, stages: &[Stage], total: f64) -> String {
     if let Some(summary) = map_summary(&map_dir.join("report.json")) {
         let _ = writeln!(md, "{summary}");
     }
+
+    let _ = writeln!(md, "\n## 6. Exploration agents (`eval-agent`)\n");
+    if let Some(table) = explore_summary(&out.join("explore.json")) {
+        let _ = writeln!(
+            md,
+            "Coverage of the plan's free area after 200 steps (gan-slam simulator, full error \
+             severity, same start pose for every policy on a plan):\n\n{table}"
+        );
+    }
     md
+}
+
+/// `eval-agent --out` JSON as a table.
+fn explore_summary(path: &Path) -> Option<String> {
+    let v: serde_json::Value = serde_json::from_slice(&std::fs::read(path).ok()?).ok()?;
+    let mut t = String::from("| policy | episodes | coverage mean ± std |\n|---|---:|---|\n");
+    for p in v.as_array()? {
+        let _ = writeln!(
+            t,
+            "| {} | {} | {:.3} ± {:.3} |",
+            p["policy"].as_str()?,
+            p["episodes"].as_u64()?,
+            p["mean"].as_f64()?,
+            p["std"].as_f64()?
+        );
+    }
+    Some(t)
 }
 
 fn first_file(dir: &Path, ext: &str) -> Option<String> {
