@@ -7,6 +7,13 @@ use agent::{AgentSpec, FrontierParams, Observation, Policy, run_episode};
 use burn::module::Module;
 use houseexpo::Plan;
 
+/// Trainers seed Burn's device generator, which is global: tests that build one run one at a
+/// time, or a concurrent seeding would change another test's initial weights.
+fn lock() -> std::sync::MutexGuard<'static, ()> {
+    static LOCK: std::sync::Mutex<()> = std::sync::Mutex::new(());
+    LOCK.lock().unwrap_or_else(|e| e.into_inner())
+}
+
 /// An L-shaped room, arms 2 m wide and 14 m long: a robot must drive to see it all.
 fn l_room() -> Plan {
     let json = r#"{"verts": [[0,0],[14,0],[14,2],[2,2],[2,14],[0,14]], "id": "00000000000000000000000000000001",
@@ -79,6 +86,7 @@ fn rewards_add_up_to_the_coverage_gained_minus_crash_penalties() {
 
 #[test]
 fn ppo_learns_to_explore_a_one_room_plan_better_than_random() {
+    let _guard = lock();
     let plans = vec![l_room()];
     let mut t = PpoTrainer::new(
         ppo(4 * 40 * 40),
@@ -128,6 +136,7 @@ fn ppo_learns_to_explore_a_one_room_plan_better_than_random() {
 
 #[test]
 fn checkpoints_round_trip_to_identical_actions_and_resume_exactly() {
+    let _guard = lock();
     let plans = vec![l_room()];
     let dir = tempfile::tempdir().unwrap();
     let cfg = ppo(4 * 40 * 2);

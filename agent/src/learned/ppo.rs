@@ -361,7 +361,8 @@ pub struct PpoTrainer {
 }
 
 impl PpoTrainer {
-    /// A fresh policy (seeded from `cfg.seed`); `dev` must be an autodiff device.
+    /// A fresh policy (seeded from `cfg.seed`); `dev` must be an autodiff device. The seed goes
+    /// to Burn's device generator, which is shared by the process: build trainers one at a time.
     pub fn new(
         cfg: PpoConfig,
         sim_cfg: SimConfig,
