@@ -96,6 +96,15 @@ pub struct MapperConfig {
     pub num_range_data: usize,
     pub use_correlative_matching: bool,
     pub correlative: CorrelativeParams,
+    /// A correlative match scoring below this (mean probability of the hits) is searched
+    /// again with the wide window: on in-place turns the odometry heading can be off by more
+    /// than the normal window, and the true pose then lies outside it. 0 disables.
+    pub rescue_min_score: f64,
+    /// The wide window of that second search.
+    pub rescue: CorrelativeParams,
+    /// Score ratio a weak match must reach: the wide result over the normal one to replace it,
+    /// and the normal one over the odometry guess to move away from the guess.
+    pub rescue_min_gain: f64,
     pub refine: RefineParams,
     pub loop_closure: LoopClosure,
     pub optimize_every_n_nodes: usize,
@@ -132,6 +141,13 @@ impl Default for MapperConfig {
             num_range_data: 90,
             use_correlative_matching: true,
             correlative: CorrelativeParams::default(),
+            rescue_min_score: 0.0,
+            rescue: CorrelativeParams {
+                linear_search_window: 0.3,
+                angular_search_window: 60f64.to_radians(),
+                ..CorrelativeParams::default()
+            },
+            rescue_min_gain: 1.1,
             refine: RefineParams::default(),
             loop_closure: LoopClosure::default(),
             optimize_every_n_nodes: 90,
@@ -202,6 +218,15 @@ impl MapperConfig {
         if !(self.render_miss_probability > 0.0 && self.render_miss_probability < 0.5) {
             return bad("render_miss_probability", "0 < p < 0.5");
         }
+        if !(0.0..1.0).contains(&self.rescue_min_score) {
+            return bad(
+                "rescue_min_score",
+                "0 <= s < 1 (0 disables the wide re-search)",
+            );
+        }
+        if self.rescue_min_gain.is_nan() || self.rescue_min_gain < 1.0 {
+            return bad("rescue_min_gain", "a score ratio of at least 1");
+        }
         if self.num_range_data == 0 {
             return bad("num_range_data", "at least 1");
         }
@@ -237,6 +262,10 @@ pub struct Node {
     pub local: Pose2,
     /// Optimised pose in the map frame.
     pub global: Pose2,
+    /// Score of the local correlative match (mean probability of the hits; 0 without one).
+    pub match_score: f64,
+    /// The low-score wide search ran and its result was taken.
+    pub rescued: bool,
     pub points: ScanPoints,
     matching: Vec<(f64, f64)>,
     submaps: Vec<usize>,
@@ -323,13 +352,48 @@ impl Mapper2d {
             None => odom,
         };
         let mut local = predicted;
+        let (mut match_score, mut rescued) = (0.0, false);
         if let Some(&sid) = self.active.first() {
             let view = self.submaps[sid].submap.view();
             let outside = cfg.min_probability as f32;
             let start = if cfg.use_correlative_matching {
-                correlative_match(view, &matching, &predicted, &cfg.correlative, outside)
-                    .map(|r| r.0)
-                    .unwrap_or(predicted)
+                match correlative_match(view, &matching, &predicted, &cfg.correlative, outside) {
+                    Some((p, s)) if s < cfg.rescue_min_score => {
+                        // Take the wide result only when it scores clearly better.
+                        match correlative_match(view, &matching, &predicted, &cfg.rescue, outside) {
+                            Some((w, ws)) if ws > s * cfg.rescue_min_gain => {
+                                match_score = ws;
+                                rescued = true;
+                                w
+                            }
+                            _ => {
+                                // A weak match that is not clearly better than the odometry
+                                // guess itself is ambiguous (corridors, clutter): keep the guess.
+                                let at_guess = CorrelativeParams {
+                                    linear_search_window: 0.0,
+                                    angular_search_window: 0.0,
+                                    ..cfg.correlative
+                                };
+                                let s0 = correlative_match(
+                                    view, &matching, &predicted, &at_guess, outside,
+                                )
+                                .map_or(0.0, |r| r.1);
+                                if s > s0 * cfg.rescue_min_gain {
+                                    match_score = s;
+                                    p
+                                } else {
+                                    match_score = s0;
+                                    predicted
+                                }
+                            }
+                        }
+                    }
+                    Some((p, s)) => {
+                        match_score = s;
+                        p
+                    }
+                    None => predicted,
+                }
             } else {
                 predicted
             };
@@ -371,6 +435,8 @@ impl Mapper2d {
             odom,
             local,
             global,
+            match_score,
+            rescued,
             points,
             matching,
             submaps: self.active.clone(),
@@ -684,6 +750,43 @@ mod tests {
         crate::metrics::ate(&traj, &gt, 1e-6)
             .map(|a| a.rmse)
             .unwrap_or(f64::INFINITY)
+    }
+
+    /// Heading error (degrees) of the last node after a ring walk whose one in-place turn the
+    /// odometry misreports by 35°, beyond the ±10° local window.
+    fn turn_error(rescue_min_score: f64) -> (f64, bool) {
+        let walls = ring();
+        let mut truth: Vec<Pose2> = (0..6)
+            .map(|k| Pose2::new(-6.5 + 0.5 * k as f64, -6.5, 0.0))
+            .collect();
+        let turn = Pose2::new(-4.0, -6.5, 40f64.to_radians());
+        truth.push(turn);
+        let mut odom = truth.clone();
+        odom[6].yaw = 75f64.to_radians();
+        let cfg = MapperConfig {
+            max_range: 12.0,
+            rescue_min_score,
+            ..MapperConfig::default()
+        };
+        let mut m = Mapper2d::new(cfg);
+        for (k, (t, o)) in truth.iter().zip(&odom).enumerate() {
+            m.insert(&scan_at(&walls, t, 10.0 * k as f64), *o);
+        }
+        let last = &m.nodes()[m.nodes().len() - 1];
+        let err = wrap_angle(last.local.yaw - turn.yaw).abs().to_degrees();
+        (err, last.rescued)
+    }
+
+    #[test]
+    fn weak_matches_are_searched_again_with_the_wide_window() {
+        let (off, rescued_off) = turn_error(0.0);
+        assert!(off > 15.0 && !rescued_off, "without rescue: {off}°");
+        // A threshold above every score: each match is checked against the wide window.
+        let (on, rescued) = turn_error(0.99);
+        assert!(
+            rescued && on < 1.0,
+            "with rescue: {on}° (rescued {rescued})"
+        );
     }
 
     #[test]
