@@ -401,16 +401,7 @@ impl Trainer {
         let st = serde_json::to_vec(&State { iter: self.iter })
             .map_err(|e| GanError::Shape(e.to_string()))?;
         write_atomic(&tmp.join("state.json"), &st)?;
-        if old.exists() {
-            std::fs::remove_dir_all(&old).map_err(|e| GanError::io(&old, e))?;
-        }
-        if fin.exists() {
-            std::fs::rename(&fin, &old).map_err(|e| GanError::io(&fin, e))?;
-        }
-        std::fs::rename(&tmp, &fin).map_err(|e| GanError::io(&fin, e))?;
-        if old.exists() {
-            std::fs::remove_dir_all(&old).map_err(|e| GanError::io(&old, e))?;
-        }
+        ogm::io::replace_dir(&tmp, &fin, &old).map_err(|(p, e)| GanError::io(&p, e))?;
         save_generator(&self.g, &self.cfg.model, &run.join("generator.bpk"))
     }
 

@@ -19,6 +19,26 @@ pub use preview::{Overlay, write_png_preview, write_png_preview_scaled};
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicU64, Ordering};
 
+/// Put the finished folder `tmp` in place of `dir` (e.g. a training checkpoint): the previous
+/// `dir` is renamed to `old` first and removed after the swap, so an interrupted swap leaves a
+/// complete folder at `dir` or at `old`. The error names the path that failed.
+pub fn replace_dir(tmp: &Path, dir: &Path, old: &Path) -> Result<(), (PathBuf, std::io::Error)> {
+    fn at(p: &Path) -> impl FnOnce(std::io::Error) -> (PathBuf, std::io::Error) + '_ {
+        move |e| (p.to_path_buf(), e)
+    }
+    if old.exists() {
+        std::fs::remove_dir_all(old).map_err(at(old))?;
+    }
+    if dir.exists() {
+        std::fs::rename(dir, old).map_err(at(dir))?;
+    }
+    std::fs::rename(tmp, dir).map_err(at(dir))?;
+    if old.exists() {
+        std::fs::remove_dir_all(old).map_err(at(old))?;
+    }
+    Ok(())
+}
+
 /// Write `bytes` to `path` atomically: a temporary file in the same directory, then a rename, so
 /// readers see either the old file or the complete new one, never a half-written one. Parent
 /// directories are created. No fsync: this protects against crashes of our process, not against

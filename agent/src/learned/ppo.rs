@@ -306,13 +306,8 @@ fn weights_err(path: &Path, e: impl std::fmt::Debug) -> AgentError {
     }
 }
 
+/// Atomic write (parent folders created by `write_atomic`).
 fn write(path: &Path, bytes: &[u8]) -> Result<(), AgentError> {
-    if let Some(d) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
-        std::fs::create_dir_all(d).map_err(|e| AgentError::Io {
-            path: d.to_path_buf(),
-            source: e,
-        })?;
-    }
     ogm::io::write_atomic(path, bytes).map_err(|e| AgentError::Io {
         path: path.to_path_buf(),
         source: e,
@@ -621,16 +616,7 @@ impl PpoTrainer {
             steps: self.steps,
         };
         write(&tmp.join("state.json"), &to_json(&st))?;
-        if old.exists() {
-            std::fs::remove_dir_all(&old).map_err(|e| io(&old, e))?;
-        }
-        if fin.exists() {
-            std::fs::rename(&fin, &old).map_err(|e| io(&fin, e))?;
-        }
-        std::fs::rename(&tmp, &fin).map_err(|e| io(&fin, e))?;
-        if old.exists() {
-            std::fs::remove_dir_all(&old).map_err(|e| io(&old, e))?;
-        }
+        ogm::io::replace_dir(&tmp, &fin, &old).map_err(|(p, e)| io(&p, e))?;
         save_module(&self.net, &dir.join("policy.bpk"))?;
         write(&dir.join("policy.json"), &to_json(&self.meta()))
     }
