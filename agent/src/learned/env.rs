@@ -268,7 +268,8 @@ impl EnvPool {
             .for_each(|(o, e)| e.observe(o));
     }
 
-    /// Step every env with its action. Envs whose episode ended are reset; the observation of
+    /// Step every env with its action. Envs whose episode ended are reset when `reset` (pass
+    /// false on a rollout's last step when the next rollout reseeds anyway); the observation of
     /// the state the episode ended in is written to `last_obs` first (for bootstrapping a
     /// truncated episode's value).
     pub fn step(
@@ -276,6 +277,7 @@ impl EnvPool {
         actions: &[usize],
         plans: &[Plan],
         last_obs: &mut Vec<f32>,
+        reset: bool,
     ) -> Result<Vec<Transition>, AgentError> {
         let len = self.obs_len;
         last_obs.resize(self.envs.len() * len, 0.0);
@@ -287,7 +289,9 @@ impl EnvPool {
                 let t = e.step(action_of(a));
                 if t.done || t.truncated {
                     e.observe(o);
-                    e.reset(plans)?;
+                    if reset {
+                        e.reset(plans)?;
+                    }
                 }
                 Ok(t)
             })

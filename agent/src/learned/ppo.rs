@@ -457,7 +457,10 @@ impl PpoTrainer {
                     next_values[i - n] = v[e];
                 }
             }
-            let trans: Vec<Transition> = self.pool.step(&acts, &self.plans, &mut last)?;
+            // The next update reseeds every env, so episodes ending on the last step stay ended.
+            let trans: Vec<Transition> =
+                self.pool
+                    .step(&acts, &self.plans, &mut last, t + 1 < t_len)?;
             let mut trunc = Vec::new();
             for (e, tr) in trans.iter().enumerate() {
                 let i = t * n + e;
