@@ -2,7 +2,6 @@
 use std::path::PathBuf;
 
 use agent::eval::eval_policies;
-use agent::generate::select_plans;
 use anyhow::Context;
 use houseexpo::Split;
 
@@ -51,14 +50,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             None => sim::SimConfig::load(std::path::Path::new("configs/sim/gan-slam.json"))?,
         },
     };
-    let (jobs, unreadable) = select_plans(&args.plans, args.split, args.limit, 0.1)?;
-    let plans: Vec<houseexpo::Plan> = jobs.into_iter().map(|j| j.plan).collect();
-    anyhow::ensure!(
-        !plans.is_empty(),
-        "{}: no {:?} plans",
-        args.plans.display(),
-        args.split
-    );
+    let (plans, unreadable) = super::train_agent::load_plans(&args.plans, args.split, args.limit)?;
     let pb = crate::progress::bar(plans.len() as u64, "plans");
     let (scores, failures) = eval_policies(
         &plans,
@@ -86,11 +78,11 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             s.policy, s.episodes, s.mean, s.std, s.crashed
         );
     }
-    if !failures.is_empty() || !unreadable.is_empty() {
+    if !failures.is_empty() || unreadable > 0 {
         eprintln!(
             "{} plans could not be simulated, {} unreadable (first: {:?})",
             failures.len(),
-            unreadable.len(),
+            unreadable,
             failures.first()
         );
     }

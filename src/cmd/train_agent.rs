@@ -32,19 +32,8 @@ pub struct Args {
 }
 
 pub fn run(args: Args) -> anyhow::Result<()> {
-    let (jobs, failures) = select_plans(&args.plans, args.split, args.limit, 0.1)?;
-    let plans: Vec<houseexpo::Plan> = jobs.into_iter().map(|j| j.plan).collect();
-    anyhow::ensure!(
-        !plans.is_empty(),
-        "{}: no {:?} plans to train on",
-        args.plans.display(),
-        args.split
-    );
-    eprintln!(
-        "{} training plans ({} unreadable)",
-        plans.len(),
-        failures.len()
-    );
+    let (plans, unreadable) = load_plans(&args.plans, args.split, args.limit)?;
+    eprintln!("{} training plans ({unreadable} unreadable)", plans.len());
     std::fs::create_dir_all(&args.out)
         .with_context(|| format!("creating {}", args.out.display()))?;
     let dev = agent::learned::train_device();
@@ -108,6 +97,18 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     }
     eprintln!("policy: {}", args.out.join("policy.bpk").display());
     Ok(())
+}
+
+/// The plans of `split` (at most `limit`), and how many could not be read; an error when none.
+pub(crate) fn load_plans(
+    path: &std::path::Path,
+    split: Split,
+    limit: Option<usize>,
+) -> anyhow::Result<(Vec<houseexpo::Plan>, usize)> {
+    let (jobs, unreadable) = select_plans(path, split, limit, 0.1)?;
+    let plans: Vec<houseexpo::Plan> = jobs.into_iter().map(|j| j.plan).collect();
+    anyhow::ensure!(!plans.is_empty(), "{}: no {split:?} plans", path.display());
+    Ok((plans, unreadable.len()))
 }
 
 fn append_jsonl(path: &std::path::Path, v: &UpdateLog) -> anyhow::Result<()> {
