@@ -14,6 +14,7 @@ mod error;
 mod errors;
 mod mapping;
 pub mod output;
+mod pixel;
 mod segments;
 mod simulator;
 pub mod vlp16;

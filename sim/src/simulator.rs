@@ -9,6 +9,7 @@ use crate::SimError;
 use crate::config::{Engine, SimConfig};
 use crate::errors::{ErrorEvent, ErrorParams, normal};
 use crate::mapping::MapBuilder;
+use crate::pixel::{DirCache, PixelGrid, directions, round_half_even};
 use crate::world::World;
 
 /// The discrete actions of PseudoSLAM's gym env. `Left` turns counter-clockwise in our y-up
@@ -106,6 +107,13 @@ pub struct Simulator {
     scratch_err_ends: Vec<[f64; 2]>,
     scratch_err_hits: Vec<bool>,
     scratch_samples: Vec<(i64, i64, bool)>,
+    scratch_shifts: Vec<f64>,
+    /// Pixel engine: the padded byte ground truth (and the error-free map's SEEN marks).
+    pix: Option<PixelGrid>,
+    /// Beam directions per heading (both engines).
+    dirs: DirCache,
+    /// `(-a_k).sin_cos()`: beam k in the robot frame (exact engine's erroneous beams).
+    beam_local: Vec<(f64, f64)>,
 }
 
 impl Simulator {
@@ -141,6 +149,8 @@ impl Simulator {
             }
         };
         let meta = *world.meta();
+        let pix = (cfg.engine == Engine::Pseudoslam).then(|| PixelGrid::new(&world, range_px));
+        let beam_local = beam_offsets.iter().map(|a| (-a).sin_cos()).collect();
         let mut sim = Simulator {
             ef_map: MapBuilder::new(meta, &cfg.map),
             err_map: None,
@@ -168,6 +178,10 @@ impl Simulator {
             scratch_err_ends: Vec::new(),
             scratch_err_hits: Vec::new(),
             scratch_samples: Vec::new(),
+            scratch_shifts: Vec::new(),
+            pix,
+            dirs: DirCache::default(),
+            beam_local,
         };
         sim.reset()?;
         Ok(sim)
@@ -192,7 +206,7 @@ impl Simulator {
         self.true_pose = start;
         self.est_pose = start;
         self.est_is_true = true;
-        self.ef_map.clear();
+        self.clear_error_free_map();
         self.err_map = if self.params.is_error_free() || self.cfg.engine == Engine::Pseudoslam {
             None
         } else {
@@ -211,6 +225,13 @@ impl Simulator {
         self.record();
         self.scan();
         Ok(())
+    }
+
+    fn clear_error_free_map(&mut self) {
+        self.ef_map.clear();
+        if let Some(p) = self.pix.as_mut() {
+            p.clear_seen();
+        }
     }
 
     fn start_pose(&mut self) -> Result<Pose2, SimError> {
@@ -270,7 +291,7 @@ impl Simulator {
         self.true_pose = pose;
         self.est_pose = pose;
         self.est_is_true = true;
-        self.ef_map.clear();
+        self.clear_error_free_map();
         if let Some(m) = self.err_map.as_mut() {
             m.clear();
         }
@@ -440,30 +461,39 @@ impl Simulator {
 
     /// The true laser scan at `pose` (no noise, glass opaque, no map update).
     pub fn laser_scan(&self, pose: &Pose2) -> Scan {
-        let mut scan = Scan::default();
+        let n = self.beam_offsets.len();
+        let mut scan = Scan {
+            angles: Vec::with_capacity(n),
+            ranges: Vec::with_capacity(n),
+            hits: Vec::with_capacity(n),
+        };
         let res = self.world.meta().resolution;
-        for &a in &self.beam_offsets {
+        let fresh;
+        let dirs = match self.dirs.find(pose.yaw) {
+            Some(d) => d,
+            None => {
+                fresh = directions(pose.yaw, &self.beam_offsets);
+                &fresh
+            }
+        };
+        let (col, row) = self.pixel_of(pose);
+        for (k, &a) in self.beam_offsets.iter().enumerate() {
+            let [s, c] = dirs[k];
             let (r, hit) = match self.world.engine() {
                 Engine::Exact => {
-                    let phi = pose.yaw - a;
-                    match self.world.index().cast(
-                        [pose.x, pose.y],
-                        [phi.cos(), phi.sin()],
-                        0.0,
-                        self.range,
-                        |_| false,
-                    ) {
+                    match self
+                        .world
+                        .index()
+                        .cast([pose.x, pose.y], [c, s], 0.0, self.range, |_| false)
+                    {
                         Some(h) => (h.t, true),
                         None => (self.range, false),
                     }
                 }
-                Engine::Pseudoslam => {
-                    let (col, row) = self.pixel_of(pose);
-                    match self.grid_beam(col, row, pose.yaw - a) {
-                        (last, true) => (last as f64 * res, true),
-                        (_, false) => (self.range, false),
-                    }
-                }
+                Engine::Pseudoslam => match self.pixel_beam(col, row, s, c) {
+                    (last, true) => (last as f64 * res, true),
+                    (_, false) => (self.range, false),
+                },
             };
             scan.angles.push(-a);
             scan.ranges.push(r);
@@ -477,23 +507,14 @@ impl Simulator {
         (gx - 0.5, gy - 0.5)
     }
 
-    /// PseudoSLAM beam: samples at integer radii, rounded; returns the index of the first
-    /// obstacle sample and whether there was one (an obstacle at r = 0 counts as none, as in
-    /// the original's argmax).
-    fn grid_beam(&self, col: f64, row: f64, phi: f64) -> (usize, bool) {
-        let (s, c) = (phi.sin(), phi.cos());
-        for r in 0..=self.range_px {
-            let rf = r as f64;
-            let ix = (col + c * rf).round_ties_even() as i64;
-            let iy = (row + s * rf).round_ties_even() as i64;
-            if self.world.meta().checked(ix, iy).is_none() {
-                return (r.saturating_sub(1), false);
-            }
-            if r > 0 && self.world.is_occupied_cell(ix, iy) {
-                return (r, true);
-            }
+    /// PseudoSLAM beam with direction (sin φ, cos φ) = (s, c): samples at integer radii,
+    /// rounded; returns the index of the last sample and whether it is an obstacle (an
+    /// obstacle at r = 0 counts as none, as in the original's argmax).
+    fn pixel_beam(&self, col: f64, row: f64, s: f64, c: f64) -> (usize, bool) {
+        match &self.pix {
+            Some(p) if p.in_zone(col, row, self.range_px) => p.cast(col, row, s, c, self.range_px),
+            _ => grid_beam_checked(&self.world, col, row, s, c, self.range_px),
         }
-        (self.range_px, false)
     }
 
     /// One scan at the current poses into both maps.
@@ -540,11 +561,12 @@ impl Simulator {
         let with_err = self.err_map.is_some() || !self.params.is_error_free();
         let sp = if with_err { self.scan_pose() } else { t };
         let res = self.world.meta().resolution;
-        let mut err_origins_shift: Vec<f64> = Vec::new();
+        let mut err_origins_shift = std::mem::take(&mut self.scratch_shifts);
+        err_origins_shift.clear();
+        let dir_j = self.dirs.index(t.yaw, &self.beam_offsets);
         for k in 0..self.beam_offsets.len() {
-            let a = self.beam_offsets[k];
-            let phi = t.yaw - a;
-            let d = [phi.cos(), phi.sin()];
+            let [sin_phi, cos_phi] = self.dirs.table(dir_j)[k];
+            let d = [cos_phi, sin_phi];
             let first = self
                 .world
                 .index()
@@ -582,7 +604,7 @@ impl Simulator {
             let Some((mr, mhit)) = self.params.measure(er, ehit, self.range, &mut self.rng) else {
                 continue;
             };
-            let (bx, by) = (-a).sin_cos();
+            let (bx, by) = self.beam_local[k];
             let (lx, ly) = (by * mr, bx * mr);
             let e = sp.transform(lx, ly);
             let shift = self.beam_shift() * res;
@@ -613,6 +635,7 @@ impl Simulator {
         self.scratch_hits = hits;
         self.scratch_err_ends = err_ends;
         self.scratch_err_hits = err_hits;
+        self.scratch_shifts = err_origins_shift;
     }
 
     fn scan_grid(&mut self) {
@@ -631,27 +654,49 @@ impl Simulator {
             m.begin_scan();
         }
         let log_odds = self.cfg.map.update == crate::config::MapUpdate::LogOdds;
+        let dir_j = self.dirs.index(t.yaw, &self.beam_offsets);
+        let in_zone = self
+            .pix
+            .as_ref()
+            .is_some_and(|p| p.in_zone(col, row, self.range_px));
         for k in 0..self.beam_offsets.len() {
-            let phi = t.yaw - self.beam_offsets[k];
-            let (last, hit) = self.grid_beam(col, row, phi);
-            let (s, c) = (phi.sin(), phi.cos());
+            let [s, c] = self.dirs.table(dir_j)[k];
+            // The per-beam offset is drawn before the beam is cast (casting draws nothing, so
+            // the random stream is the original order).
+            let shift = if with_err && self.params.pseudo_beam_sigma_px != 0.0 {
+                (normal(&mut self.rng) * self.params.pseudo_beam_sigma_px).round_ties_even() as i64
+            } else {
+                0
+            };
+            let err_beam = with_err && (self.err_map.is_some() || shift != 0 || !identity);
+            if !err_beam
+                && !log_odds
+                && in_zone
+                && let Some(pix) = self.pix.as_mut()
+            {
+                // Only the error-free overwrite map takes this beam: cast and write in one pass,
+                // skipping cells it has already seen (they hold the same ground truth).
+                let ef = &mut self.ef_map;
+                pix.cast_and_mark(col, row, s, c, self.range_px, |ix, iy, occ| {
+                    ef.observe(ix, iy, occ, plan_free)
+                });
+                continue;
+            }
+            let (last, hit) = match &self.pix {
+                Some(p) if in_zone => p.cast(col, row, s, c, self.range_px),
+                _ => grid_beam_checked(&self.world, col, row, s, c, self.range_px),
+            };
             samples.clear();
             for r in 0..=last {
                 let rf = r as f64;
-                let ix = (col + c * rf).round_ties_even() as i64;
-                let iy = (row + s * rf).round_ties_even() as i64;
+                let ix = round_half_even(col + c * rf) as i64;
+                let iy = round_half_even(row + s * rf) as i64;
                 samples.push((ix, iy, hit && r == last));
             }
             // The written value is the ground truth of the sample (PseudoSLAM writes world[true]).
             // Erroneous map first: it is cloned from the error-free map the first time the two
             // observations differ (before this beam enters the error-free map).
             if with_err {
-                let shift = if self.params.pseudo_beam_sigma_px == 0.0 {
-                    0
-                } else {
-                    (normal(&mut self.rng) * self.params.pseudo_beam_sigma_px).round_ties_even()
-                        as i64
-                };
                 if self.err_map.is_none() && (shift != 0 || !identity) {
                     let mut m = self.ef_map.clone();
                     m.begin_scan();
@@ -666,8 +711,8 @@ impl Simulator {
                             let (wx, wy) = est_from_true.transform(cx, cy);
                             let (gx, gy) = meta.world_to_grid(wx, wy);
                             // Nearest cell centre, as the original rounds pixel coordinates.
-                            ex = (gx - 0.5).round_ties_even() as i64;
-                            ey = (gy - 0.5).round_ties_even() as i64;
+                            ex = round_half_even(gx - 0.5) as i64;
+                            ey = round_half_even(gy - 0.5) as i64;
                         }
                         m.observe(ex, ey, occ, plan_free);
                     }
@@ -755,6 +800,29 @@ impl Simulator {
     pub fn error_free_builder(&self) -> &MapBuilder {
         &self.ef_map
     }
+}
+
+/// [`Simulator::pixel_beam`] with bounds tests, for positions outside the padded zone.
+fn grid_beam_checked(
+    world: &World,
+    col: f64,
+    row: f64,
+    s: f64,
+    c: f64,
+    range_px: usize,
+) -> (usize, bool) {
+    for r in 0..=range_px {
+        let rf = r as f64;
+        let ix = round_half_even(col + c * rf) as i64;
+        let iy = round_half_even(row + s * rf) as i64;
+        if world.meta().checked(ix, iy).is_none() {
+            return (r.saturating_sub(1), false);
+        }
+        if r > 0 && world.is_occupied_cell(ix, iy) {
+            return (r, true);
+        }
+    }
+    (range_px, false)
 }
 
 /// One beam as its own ray (used when beams have different origins).

@@ -1,0 +1,263 @@
+//! Fast paths of the pixel (`pseudoslam`) engine and the beam-direction cache of both engines.
+//!
+//! Why: a PseudoSLAM scan is ~6,000 (gym) to ~32,000 (demo) samples, each a rounding, a
+//! ground-truth lookup and a map write. Here the ground truth is one byte per cell with a border
+//! of "outside" cells wide enough for a whole beam, so the inner loop needs no bounds tests, and
+//! the same byte remembers whether the error-free map has seen the cell (in overwrite mode every
+//! write to a cell stores the same ground-truth value, so a seen cell never needs another write).
+
+use crate::world::World;
+
+/// Ground truth: an obstacle (outside cells are obstacles too, as `World::is_occupied_cell`).
+pub(crate) const OCC: u8 = 1;
+/// Outside the world's grid (a beam stops there without a hit).
+pub(crate) const OUT: u8 = 2;
+/// The error-free overwrite map has observed this cell (a cache: set ⇒ observed).
+pub(crate) const SEEN: u8 = 4;
+
+/// Round half to even, exactly as `f64::round_ties_even`, without the libm `rint` call the
+/// baseline x86-64 target makes for it: adding and subtracting 1.5·2⁵² rounds to an integer in
+/// the FPU's default round-to-nearest-even mode, exact for |x| < 2⁵¹.
+#[inline(always)]
+pub(crate) fn round_half_even(x: f64) -> f64 {
+    const MAGIC: f64 = 6_755_399_441_055_744.0;
+    if x.abs() < 2_251_799_813_685_248.0 {
+        (x + MAGIC) - MAGIC
+    } else {
+        x.round_ties_even()
+    }
+}
+
+/// The pixel engine's ground truth with a border of `pad` outside cells on every side.
+#[derive(Clone, Debug)]
+pub(crate) struct PixelGrid {
+    width: usize,
+    height: usize,
+    pad: usize,
+    stride: usize,
+    /// Largest beam length (samples) the border was sized for.
+    range_px: usize,
+    cells: Vec<u8>,
+}
+
+impl PixelGrid {
+    /// The ground truth of `world`, padded for beams of up to `range_px` samples.
+    pub(crate) fn new(world: &World, range_px: usize) -> PixelGrid {
+        let m = world.meta();
+        // Samples lie within range_px + 1 cells of a pose in the zone [-1, w] × [-1, h].
+        let pad = range_px + 3;
+        let stride = m.width + 2 * pad;
+        let rows = m.height + 2 * pad;
+        let mut cells = vec![OUT | OCC; stride * rows];
+        let occ = world.occupied();
+        for iy in 0..m.height {
+            let row = &mut cells[(iy + pad) * stride + pad..][..m.width];
+            for (c, &o) in row.iter_mut().zip(&occ[iy * m.width..][..m.width]) {
+                *c = if o { OCC } else { 0 };
+            }
+        }
+        PixelGrid {
+            width: m.width,
+            height: m.height,
+            pad,
+            stride,
+            range_px,
+            cells,
+        }
+    }
+
+    /// Forget every SEEN mark (the error-free map was cleared).
+    pub(crate) fn clear_seen(&mut self) {
+        self.cells.iter_mut().for_each(|c| *c &= !SEEN);
+    }
+
+    /// Do all samples of beams of at most `range_px` from pixel position (col, row) fall in the
+    /// padded area? (False for non-finite positions.)
+    #[inline]
+    pub(crate) fn in_zone(&self, col: f64, row: f64, range_px: usize) -> bool {
+        range_px <= self.range_px
+            && (-1.0..=self.width as f64).contains(&col)
+            && (-1.0..=self.height as f64).contains(&row)
+    }
+
+    #[inline(always)]
+    fn at(&self, ix: i64, iy: i64) -> usize {
+        // In the zone both sums are non-negative and inside the padded rows.
+        (iy + self.pad as i64) as usize * self.stride + (ix + self.pad as i64) as usize
+    }
+
+    /// PseudoSLAM beam (see `Simulator::grid_beam`) from a position in the zone: index of the
+    /// last sample and whether it is an obstacle hit (r = 0 never counts).
+    #[inline]
+    pub(crate) fn cast(
+        &self,
+        col: f64,
+        row: f64,
+        s: f64,
+        c: f64,
+        range_px: usize,
+    ) -> (usize, bool) {
+        for r in 0..=range_px {
+            let rf = r as f64;
+            let ix = round_half_even(col + c * rf) as i64;
+            let iy = round_half_even(row + s * rf) as i64;
+            let b = self.cells[self.at(ix, iy)];
+            if b & OUT != 0 {
+                return (r.saturating_sub(1), false);
+            }
+            if r > 0 && b & OCC != 0 {
+                return (r, true);
+            }
+        }
+        (range_px, false)
+    }
+
+    /// Cast one beam from a position in the zone and write its samples into the error-free
+    /// overwrite map, calling `observe(ix, iy, occupied)` once per cell not yet SEEN. Same
+    /// samples and values as casting first and writing samples `0..=last` after.
+    #[inline]
+    pub(crate) fn cast_and_mark(
+        &mut self,
+        col: f64,
+        row: f64,
+        s: f64,
+        c: f64,
+        range_px: usize,
+        mut observe: impl FnMut(i64, i64, bool),
+    ) {
+        for r in 0..=range_px {
+            let rf = r as f64;
+            let ix = round_half_even(col + c * rf) as i64;
+            let iy = round_half_even(row + s * rf) as i64;
+            let i = self.at(ix, iy);
+            let b = self.cells[i];
+            if b & OUT != 0 {
+                return;
+            }
+            if b & SEEN == 0 {
+                self.cells[i] = b | SEEN;
+                observe(ix, iy, b & OCC != 0);
+            }
+            if r > 0 && b & OCC != 0 {
+                return;
+            }
+        }
+    }
+}
+
+/// Beam direction tables per heading, so that sines and cosines are computed once per distinct
+/// yaw (a forward move keeps the heading; discrete turns revisit the same headings). Keyed by
+/// the yaw's bits: a hit returns exactly the values a fresh computation would.
+#[derive(Clone, Debug, Default)]
+pub(crate) struct DirCache {
+    keys: Vec<u64>,
+    /// `[sin φ_k, cos φ_k]` with φ_k = yaw − offset_k.
+    tables: Vec<Vec<[f64; 2]>>,
+    next: usize,
+}
+
+/// Headings kept: 36 ten-degree headings of the discrete actions, twice over for the bit
+/// variants that turning back and forth produces.
+const DIR_CACHE_LEN: usize = 72;
+
+impl DirCache {
+    /// Index of the table for `yaw` (computed now if absent).
+    pub(crate) fn index(&mut self, yaw: f64, offsets: &[f64]) -> usize {
+        let key = yaw.to_bits();
+        if let Some(j) = self.keys.iter().position(|&k| k == key) {
+            return j;
+        }
+        let table = directions(yaw, offsets);
+        if self.keys.len() < DIR_CACHE_LEN {
+            self.keys.push(key);
+            self.tables.push(table);
+            self.keys.len() - 1
+        } else {
+            let j = self.next;
+            self.next = (self.next + 1) % DIR_CACHE_LEN;
+            self.keys[j] = key;
+            self.tables[j] = table;
+            j
+        }
+    }
+
+    pub(crate) fn table(&self, j: usize) -> &[[f64; 2]] {
+        &self.tables[j]
+    }
+
+    /// The table for `yaw` if cached.
+    pub(crate) fn find(&self, yaw: f64) -> Option<&[[f64; 2]]> {
+        let key = yaw.to_bits();
+        self.keys
+            .iter()
+            .position(|&k| k == key)
+            .map(|j| self.tables[j].as_slice())
+    }
+}
+
+/// `[sin φ_k, cos φ_k]` for φ_k = yaw − offset_k.
+pub(crate) fn directions(yaw: f64, offsets: &[f64]) -> Vec<[f64; 2]> {
+    offsets
+        .iter()
+        .map(|a| {
+            let phi = yaw - a;
+            [phi.sin(), phi.cos()]
+        })
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn round_half_even_matches_the_std_rounding() {
+        let mut xs = vec![
+            0.5,
+            1.5,
+            2.5,
+            -0.5,
+            -1.5,
+            -2.5,
+            0.49999999999999994,
+            3.5000000000000004,
+            -7.499999999999999,
+            1e15 + 0.5,
+            2f64.powi(51) + 1.5,
+            2f64.powi(51) - 0.5,
+            -(2f64.powi(51) - 0.5),
+            2f64.powi(51) - 1.5,
+            -(2f64.powi(52)) - 0.5,
+            1e300,
+            f64::INFINITY,
+            -0.0,
+        ];
+        for k in 0..2000 {
+            let x = (k as f64 - 1000.0) * 0.25 + (k % 7) as f64 * 1e-13;
+            xs.push(x);
+            xs.push((k as f64 * 0.7).sin() * 300.0);
+        }
+        for x in xs {
+            // == also equates ±0, which convert to the same integer cell.
+            assert!(round_half_even(x) == x.round_ties_even(), "{x}");
+        }
+        assert!(round_half_even(f64::NAN).is_nan());
+    }
+
+    #[test]
+    fn dir_cache_returns_fresh_values_and_evicts() {
+        let offsets = [-0.5, 0.0, 0.25];
+        let mut c = DirCache::default();
+        let j = c.index(0.3, &offsets);
+        assert_eq!(c.table(j), directions(0.3, &offsets).as_slice());
+        assert_eq!(c.index(0.3, &offsets), j);
+        for k in 0..200 {
+            let yaw = k as f64 * 0.01;
+            let j = c.index(yaw, &offsets);
+            assert_eq!(c.table(j), directions(yaw, &offsets).as_slice());
+            assert_eq!(c.find(yaw), Some(directions(yaw, &offsets).as_slice()));
+        }
+        assert!(c.keys.len() == DIR_CACHE_LEN);
+        assert!(c.find(0.3).is_none());
+    }
+}
