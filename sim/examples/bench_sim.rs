@@ -1,5 +1,6 @@
 //! Simulator benchmark without the CLI (a quick release build of this crate only):
-//! `cargo run --release -p sim --example bench_sim [PLAN_DIR]` from the repository root.
+//! `cargo run --release -p sim --example bench_sim [PLAN_DIR [PRESET...]]` from the repository
+//! root (default: all three presets).
 //! Same measurements as `ganslam bench --what sim`.
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::Instant;
@@ -29,7 +30,13 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         "s/episode",
         "×orig st"
     );
-    for preset in ["pseudoslam-gym", "pseudoslam-demo", "gan-slam"] {
+    let mut presets: Vec<String> = std::env::args().skip(2).collect();
+    if presets.is_empty() {
+        presets = ["pseudoslam-gym", "pseudoslam-demo", "gan-slam"]
+            .map(String::from)
+            .to_vec();
+    }
+    for preset in &presets {
         let cfg = SimConfig::load(std::path::Path::new(&format!("configs/sim/{preset}.json")))?;
         let t = Instant::now();
         let mut one = Totals::default();

@@ -15,18 +15,29 @@ pub(crate) const OUT: u8 = 2;
 /// The error-free overwrite map has observed this cell (a cache: set ⇒ observed).
 pub(crate) const SEEN: u8 = 4;
 
+/// 1.5·2⁵²: adding it rounds to an integer in the FPU's default round-to-nearest-even mode
+/// (exact for |x| < 2⁵¹), and the sum's low 32 mantissa bits are that integer.
+const MAGIC: f64 = 6_755_399_441_055_744.0;
+
 /// Round half to even, exactly as `f64::round_ties_even`, without the libm `rint` call the
-/// baseline x86-64 target makes for it: adding and subtracting 1.5·2⁵² rounds to an integer in
-/// the FPU's default round-to-nearest-even mode, exact for |x| < 2⁵¹.
+/// baseline x86-64 target makes for it.
 #[inline(always)]
 pub(crate) fn round_half_even(x: f64) -> f64 {
-    const MAGIC: f64 = 6_755_399_441_055_744.0;
     if x.abs() < 2_251_799_813_685_248.0 {
         (x + MAGIC) - MAGIC
     } else {
         x.round_ties_even()
     }
 }
+
+/// `x.round_ties_even() as i64` for |x| < 2³¹, without branches: the low 32 bits of x + 1.5·2⁵².
+#[inline(always)]
+fn round_small(x: f64) -> i64 {
+    (x + MAGIC).to_bits() as u32 as i32 as i64
+}
+
+/// Largest grid side the padded fast path takes (its coordinates must stay below 2³¹).
+const MAX_SIDE: usize = 1 << 29;
 
 /// The pixel engine's ground truth with a border of `pad` outside cells on every side.
 #[derive(Clone, Debug)]
@@ -41,9 +52,14 @@ pub(crate) struct PixelGrid {
 }
 
 impl PixelGrid {
-    /// The ground truth of `world`, padded for beams of up to `range_px` samples.
-    pub(crate) fn new(world: &World, range_px: usize) -> PixelGrid {
+    /// The ground truth of `world`, padded for beams of up to `range_px` samples; `None` for
+    /// grids or ranges too large for its 32-bit coordinate rounding (the checked path serves
+    /// those).
+    pub(crate) fn new(world: &World, range_px: usize) -> Option<PixelGrid> {
         let m = world.meta();
+        if m.width.max(m.height).max(range_px) > MAX_SIDE {
+            return None;
+        }
         // Samples lie within range_px + 1 cells of a pose in the zone [-1, w] × [-1, h].
         let pad = range_px + 3;
         let stride = m.width + 2 * pad;
@@ -56,14 +72,14 @@ impl PixelGrid {
                 *c = if o { OCC } else { 0 };
             }
         }
-        PixelGrid {
+        Some(PixelGrid {
             width: m.width,
             height: m.height,
             pad,
             stride,
             range_px,
             cells,
-        }
+        })
     }
 
     /// Forget every SEEN mark (the error-free map was cleared).
@@ -80,10 +96,14 @@ impl PixelGrid {
             && (-1.0..=self.height as f64).contains(&row)
     }
 
+    /// Index of the sample at radius `rf` from (col, row) along (c, s), for positions in the
+    /// zone (every sample then lies in the padded area).
     #[inline(always)]
-    fn at(&self, ix: i64, iy: i64) -> usize {
-        // In the zone both sums are non-negative and inside the padded rows.
-        (iy + self.pad as i64) as usize * self.stride + (ix + self.pad as i64) as usize
+    fn sample(&self, col: f64, row: f64, s: f64, c: f64, rf: f64) -> (i64, i64, usize) {
+        let ix = round_small(col + c * rf);
+        let iy = round_small(row + s * rf);
+        let i = (iy + self.pad as i64) * self.stride as i64 + ix + self.pad as i64;
+        (ix, iy, i as usize)
     }
 
     /// PseudoSLAM beam (see `Simulator::grid_beam`) from a position in the zone: index of the
@@ -97,11 +117,11 @@ impl PixelGrid {
         c: f64,
         range_px: usize,
     ) -> (usize, bool) {
+        let mut rf = 0.0;
         for r in 0..=range_px {
-            let rf = r as f64;
-            let ix = round_half_even(col + c * rf) as i64;
-            let iy = round_half_even(row + s * rf) as i64;
-            let b = self.cells[self.at(ix, iy)];
+            let (_, _, i) = self.sample(col, row, s, c, rf);
+            rf += 1.0;
+            let b = self.cells[i];
             if b & OUT != 0 {
                 return (r.saturating_sub(1), false);
             }
@@ -125,12 +145,14 @@ impl PixelGrid {
         range_px: usize,
         mut observe: impl FnMut(i64, i64, bool),
     ) {
+        let mut rf = 0.0;
         for r in 0..=range_px {
-            let rf = r as f64;
-            let ix = round_half_even(col + c * rf) as i64;
-            let iy = round_half_even(row + s * rf) as i64;
-            let i = self.at(ix, iy);
+            let (ix, iy, i) = self.sample(col, row, s, c, rf);
+            rf += 1.0;
             let b = self.cells[i];
+            if b == SEEN {
+                continue; // the common case: a free cell already in the map
+            }
             if b & OUT != 0 {
                 return;
             }

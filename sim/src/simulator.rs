@@ -149,7 +149,9 @@ impl Simulator {
             }
         };
         let meta = *world.meta();
-        let pix = (cfg.engine == Engine::Pseudoslam).then(|| PixelGrid::new(&world, range_px));
+        let pix = (cfg.engine == Engine::Pseudoslam)
+            .then(|| PixelGrid::new(&world, range_px))
+            .flatten();
         let beam_local = beam_offsets.iter().map(|a| (-a).sin_cos()).collect();
         let mut sim = Simulator {
             ef_map: MapBuilder::new(meta, &cfg.map),
