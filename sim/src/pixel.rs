@@ -207,6 +207,11 @@ impl DirCache {
         &self.tables[j]
     }
 
+    /// The yaw slot `j` holds.
+    pub(crate) fn yaw(&self, j: usize) -> f64 {
+        f64::from_bits(self.keys[j])
+    }
+
     /// The table for `yaw` if cached.
     pub(crate) fn find(&self, yaw: f64) -> Option<&[[f64; 2]]> {
         let key = yaw.to_bits();
@@ -226,6 +231,114 @@ pub(crate) fn directions(yaw: f64, offsets: &[f64]) -> Vec<[f64; 2]> {
             [phi.sin(), phi.cos()]
         })
         .collect()
+}
+
+/// Which beams the error-free overwrite map has already taken from the current pixel position.
+///
+/// Why: turning in place (most actions of a random or exploring policy) scans from the same
+/// position with headings 10° apart, so most beams of a scan repeat a beam of the previous one.
+/// A beam from the same position with bit-identical direction visits the same samples, all of
+/// them already SEEN, so skipping it changes nothing. Directions are interned to small ids once
+/// per direction table, so the test is one array read per beam. The memo starts at the second
+/// scan from a position, so scans from ever-new positions (forward moves, random poses) pay
+/// nothing for it.
+#[derive(Clone, Debug, Default)]
+pub(crate) struct BeamMemo {
+    ids: std::collections::HashMap<(u64, u64), u32, FastHash>,
+    /// Per DirCache slot: the yaw bits it was built for and its beams' direction ids.
+    slots: Vec<(u64, Vec<u32>)>,
+    /// Per direction id: the position stamp at which the beam was fully marked.
+    done: Vec<u32>,
+    pos: (u64, u64),
+    stamp: u32,
+}
+
+/// Interned directions kept before the memo starts over (bounds its memory to a few MB).
+const MAX_DIRECTIONS: usize = 1 << 16;
+
+/// A multiplicative hash for the interner's keys (float bits; no adversary, and SipHash would
+/// cost more than the beams it saves).
+#[derive(Clone, Copy, Debug, Default)]
+pub(crate) struct FastHash;
+
+impl std::hash::BuildHasher for FastHash {
+    type Hasher = FastHasher;
+    fn build_hasher(&self) -> FastHasher {
+        FastHasher(0)
+    }
+}
+
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct FastHasher(u64);
+
+impl std::hash::Hasher for FastHasher {
+    fn finish(&self) -> u64 {
+        self.0
+    }
+    fn write(&mut self, bytes: &[u8]) {
+        for &b in bytes {
+            self.write_u64(b as u64);
+        }
+    }
+    fn write_u64(&mut self, x: u64) {
+        self.0 = (self.0.rotate_left(5) ^ x).wrapping_mul(0x517c_c1b7_2722_0a95);
+    }
+}
+
+impl BeamMemo {
+    /// Forget every beam (the error-free map was cleared).
+    pub(crate) fn invalidate(&mut self) {
+        self.stamp = self.stamp.wrapping_add(1);
+        if self.stamp == 0 {
+            self.done.iter_mut().for_each(|d| *d = 0);
+            self.stamp = 1;
+        }
+    }
+
+    /// Prepare a scan from pixel position (col, row) with the directions of DirCache slot `j`
+    /// (built for `yaw`); returns the beams' ids, their done stamps and the current stamp, or
+    /// `None` for the first scan from a new position (nothing to skip, nothing recorded).
+    pub(crate) fn begin(
+        &mut self,
+        col: f64,
+        row: f64,
+        j: usize,
+        yaw: f64,
+        table: &[[f64; 2]],
+    ) -> Option<(&[u32], &mut [u32], u32)> {
+        let pos = (col.to_bits(), row.to_bits());
+        if pos != self.pos || self.stamp == 0 {
+            self.pos = pos;
+            self.invalidate();
+            return None;
+        }
+        if self.ids.len() + table.len() > MAX_DIRECTIONS {
+            self.ids.clear();
+            self.slots.clear();
+            self.done.clear();
+            self.invalidate();
+        }
+        if self.slots.len() <= j {
+            self.slots.resize(j + 1, (0, Vec::new()));
+        }
+        let key = yaw.to_bits();
+        if self.slots[j].0 != key || self.slots[j].1.len() != table.len() {
+            let ids = &mut self.ids;
+            let done = &mut self.done;
+            let list = table
+                .iter()
+                .map(|d| {
+                    *ids.entry((d[0].to_bits(), d[1].to_bits()))
+                        .or_insert_with(|| {
+                            done.push(0);
+                            (done.len() - 1) as u32
+                        })
+                })
+                .collect();
+            self.slots[j] = (key, list);
+        }
+        Some((&self.slots[j].1, &mut self.done, self.stamp))
+    }
 }
 
 #[cfg(test)]

@@ -9,7 +9,7 @@ use crate::SimError;
 use crate::config::{Engine, SimConfig};
 use crate::errors::{ErrorEvent, ErrorParams, normal};
 use crate::mapping::MapBuilder;
-use crate::pixel::{DirCache, PixelGrid, directions, round_half_even};
+use crate::pixel::{BeamMemo, DirCache, PixelGrid, directions, round_half_even};
 use crate::world::World;
 
 /// The discrete actions of PseudoSLAM's gym env. `Left` turns counter-clockwise in our y-up
@@ -112,6 +112,8 @@ pub struct Simulator {
     pix: Option<PixelGrid>,
     /// Beam directions per heading (both engines).
     dirs: DirCache,
+    /// Pixel engine: beams already in the error-free map from the current position.
+    memo: BeamMemo,
     /// `(-a_k).sin_cos()`: beam k in the robot frame (exact engine's erroneous beams).
     beam_local: Vec<(f64, f64)>,
 }
@@ -183,6 +185,7 @@ impl Simulator {
             scratch_shifts: Vec::new(),
             pix,
             dirs: DirCache::default(),
+            memo: BeamMemo::default(),
             beam_local,
         };
         sim.reset()?;
@@ -234,6 +237,7 @@ impl Simulator {
         if let Some(p) = self.pix.as_mut() {
             p.clear_seen();
         }
+        self.memo.invalidate();
     }
 
     fn start_pose(&mut self) -> Result<Pose2, SimError> {
@@ -661,6 +665,13 @@ impl Simulator {
             .pix
             .as_ref()
             .is_some_and(|p| p.in_zone(col, row, self.range_px));
+        let mut memo = self.memo.begin(
+            col,
+            row,
+            dir_j,
+            self.dirs.yaw(dir_j),
+            self.dirs.table(dir_j),
+        );
         for k in 0..self.beam_offsets.len() {
             let [s, c] = self.dirs.table(dir_j)[k];
             // The per-beam offset is drawn before the beam is cast (casting draws nothing, so
@@ -677,7 +688,15 @@ impl Simulator {
                 && let Some(pix) = self.pix.as_mut()
             {
                 // Only the error-free overwrite map takes this beam: cast and write in one pass,
-                // skipping cells it has already seen (they hold the same ground truth).
+                // skipping cells it has already seen (they hold the same ground truth), or skip
+                // it whole when this position already cast the same direction.
+                if let Some((ids, done, stamp)) = memo.as_mut() {
+                    let id = ids[k] as usize;
+                    if done[id] == *stamp {
+                        continue;
+                    }
+                    done[id] = *stamp;
+                }
                 let ef = &mut self.ef_map;
                 pix.cast_and_mark(col, row, s, c, self.range_px, |ix, iy, occ| {
                     ef.observe(ix, iy, occ, plan_free)
