@@ -5,8 +5,16 @@
 use std::path::PathBuf;
 use std::time::Instant;
 
-use slam::metrics::{read_relations, relations_error};
+use slam::metrics::{RelationsReport, read_relations, relation_errors, relations_error};
 use slam::{INTEL_GFS_TO_UNIX, Mapper2d, MapperConfig, ReadOptions, Trajectory};
+
+/// On-CPU time of the calling thread (s) from `/proc/thread-self/schedstat`: wall time on the
+/// shared 2-core box counts other sessions' load. `None` off Linux.
+fn thread_cpu_seconds() -> Option<f64> {
+    let s = std::fs::read_to_string("/proc/thread-self/schedstat").ok()?;
+    let ns: f64 = s.split_whitespace().next()?.parse().ok()?;
+    Some(ns * 1e-9)
+}
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let args: Vec<String> = std::env::args().collect();
@@ -33,12 +41,14 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     }
     let duration = scans.last().map(|s| s.timestamp).unwrap_or(0.0) - scans[0].timestamp;
     let t0 = Instant::now();
+    let c0 = thread_cpu_seconds();
     let mut mapper = Mapper2d::new(cfg);
     for s in &scans {
         mapper.insert(s, s.odom);
     }
     let stats = mapper.finish();
     let secs = t0.elapsed().as_secs_f64();
+    let cpu = c0.and_then(|a| thread_cpu_seconds().map(|b| b - a));
     let traj = mapper.trajectory();
     let r = relations_error(&rels, &traj, INTEL_GFS_TO_UNIX, 0.006)?;
     let odom = Trajectory::new(scans.iter().map(|s| (s.timestamp, s.odom)).collect());
@@ -51,6 +61,16 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             .collect(),
     );
     let g = relations_error(&rels, &gfs, INTEL_GFS_TO_UNIX, 0.006)?;
+    // Relations whose two stamps resolve to the same scan score the identity whatever the
+    // estimate; this score leaves them out.
+    let distinct = |t: &Trajectory| {
+        let e: Vec<_> = relation_errors(&rels, t, INTEL_GFS_TO_UNIX, 0.006)
+            .into_iter()
+            .filter(|e| e.i != e.j)
+            .collect();
+        RelationsReport::from_errors(&e, rels.len())
+    };
+    let (rd, gd) = (distinct(&traj), distinct(&gfs));
     eprintln!("{stats:?}");
     println!(
         "| Intel, {} of {} relations (seed {}) | abs trans (m) | abs rot (°) |",
@@ -69,11 +89,25 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         "| GMapping-corrected log poses | {:.4} | {:.3} |",
         g.abs_trans, g.abs_rot_deg
     );
+    println!(
+        "| ganslam mapper, {} relations with two distinct scans | {:.4} | {:.3} |",
+        rd.matched, rd.abs_trans, rd.abs_rot_deg
+    );
+    println!(
+        "| GMapping-corrected log poses, same {} | {:.4} | {:.3} |",
+        gd.matched, gd.abs_trans, gd.abs_rot_deg
+    );
     println!("| Graph Mapping (Kümmerle 2009) | 0.031 ± 0.026 | 1.3 ± 4.7 |");
     println!("| Cartographer (Hess 2016) | 0.0229 ± 0.0239 | 0.453 ± 1.335 |");
     println!(
-        "| speed | {secs:.2} s for {duration:.0} s of log = {:.0}× real time (1 thread) | Cartographer 15× |",
+        "| speed | {secs:.2} s wall for {duration:.0} s of log = {:.0}× real time (1 thread) | Cartographer 15× |",
         duration / secs
     );
+    if let Some(cpu) = cpu {
+        println!(
+            "| speed, thread CPU time | {cpu:.2} s = {:.0}× real time | |",
+            duration / cpu
+        );
+    }
     Ok(())
 }

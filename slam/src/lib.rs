@@ -19,6 +19,7 @@
 //! Lower level: [`Submap`], [`matcher`], [`bnb`] and [`PoseGraph`] are public.
 
 pub mod bnb;
+pub mod bundle;
 pub mod carmen;
 pub mod cleaning;
 mod file_error;

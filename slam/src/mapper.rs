@@ -10,6 +10,7 @@ use rand::{Rng, SeedableRng};
 use serde::{Deserialize, Serialize};
 
 use crate::bnb::{BnbParams, PrecomputedGrids, match_bnb};
+use crate::bundle::{GlobalRefinement, RefinementStats, refine_poses};
 use crate::matcher::{CorrelativeParams, RefineParams, correlative_match, refine};
 use crate::posegraph::{Edge, PoseGraph, diagonal_information};
 use crate::submap::{ScanPoints, Submap, insert_points, meta_covering, voxel_filter};
@@ -114,6 +115,8 @@ pub struct MapperConfig {
     pub local_rotation_weight: f64,
     pub optimization_iterations: usize,
     pub final_optimization_iterations: usize,
+    /// Scan-to-map re-matching of every scan after the final optimisation (off by default).
+    pub global_refinement: GlobalRefinement,
     /// Trinary export thresholds.
     pub occupied_threshold: f64,
     pub free_threshold: f64,
@@ -157,6 +160,7 @@ impl Default for MapperConfig {
             local_rotation_weight: 1e5,
             optimization_iterations: 10,
             final_optimization_iterations: 50,
+            global_refinement: GlobalRefinement::default(),
             occupied_threshold: 0.65,
             free_threshold: 0.196,
             seed: 0,
@@ -233,7 +237,7 @@ impl MapperConfig {
         if self.max_range.is_nan() || self.max_range <= self.min_range {
             return bad("max_range", "greater than min_range");
         }
-        Ok(())
+        self.global_refinement.validate()
     }
 
     fn logodds(&self) -> LogOddsParams {
@@ -287,6 +291,7 @@ pub struct MapperStats {
     pub loop_searches: usize,
     pub loop_constraints: usize,
     pub optimizations: usize,
+    pub refinement: RefinementStats,
 }
 
 pub struct Mapper2d {
@@ -585,10 +590,38 @@ impl Mapper2d {
         }
     }
 
-    /// Final optimisation; the mapper can still render afterwards.
+    /// Final optimisation, then the global scan-to-map refinement when configured; the mapper
+    /// can still render afterwards.
     pub fn finish(&mut self) -> MapperStats {
         self.optimize(self.cfg.final_optimization_iterations);
+        self.refine_globally();
         self.stats
+    }
+
+    /// Re-match every scan against the map of all others (see [`crate::bundle`]) and move the
+    /// submaps with the first scan of each, so that later insertions stay consistent.
+    pub fn refine_globally(&mut self) {
+        let params = self.cfg.global_refinement;
+        if params.rounds == 0 || self.nodes.len() < 2 {
+            return;
+        }
+        let before: Vec<Pose2> = self.nodes.iter().map(|n| n.global).collect();
+        let mut poses = before.clone();
+        let points: Vec<&[(f64, f64)]> = self.nodes.iter().map(|n| n.matching.as_slice()).collect();
+        self.stats.refinement = refine_poses(&points, &mut poses, &params);
+        for (n, p) in self.nodes.iter_mut().zip(&poses) {
+            n.global = *p;
+        }
+        for e in &mut self.submaps {
+            if let Some(&first) = e.nodes.first() {
+                // The submap keeps its pose relative to its first scan.
+                let map_from_new = poses[first].compose(&before[first].inverse());
+                e.global = map_from_new.compose(&e.global);
+            }
+        }
+        if let Some(last) = self.nodes.last() {
+            self.global_from_local = last.global.compose(&last.local.inverse());
+        }
     }
 
     /// Node poses in the map frame.

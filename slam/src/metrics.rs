@@ -126,6 +126,63 @@ pub struct RelationsReport {
     pub sq_rot_deg: MeanStd,
 }
 
+/// The error of one matched relation.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RelationError {
+    /// Trajectory indices of the two ends. Equal when both stamps resolve to the same pose:
+    /// then the trajectory measures the identity whatever the estimate, and the error is the
+    /// relation's own length (16 of the 127 Intel relations on the gfs log are such pairs).
+    pub i: usize,
+    pub j: usize,
+    /// |t(E)| in metres.
+    pub trans: f64,
+    /// |angle(E)| in degrees.
+    pub rot_deg: f64,
+}
+
+/// Per-relation errors of `traj` on `relations` (same matching as [`relations_error`]).
+pub fn relation_errors(
+    relations: &[Relation],
+    traj: &Trajectory,
+    offset: f64,
+    tolerance: f64,
+) -> Vec<RelationError> {
+    let mut out = Vec::new();
+    for rel in relations {
+        let (Some((i, p1)), Some((j, p2))) = (
+            traj.at(rel.t1 - offset, tolerance),
+            traj.at(rel.t2 - offset, tolerance),
+        ) else {
+            continue;
+        };
+        let e = p1.inverse().compose(&p2).compose(&rel.relative.inverse());
+        out.push(RelationError {
+            i,
+            j,
+            trans: e.x.hypot(e.y),
+            rot_deg: e.yaw.abs().to_degrees(),
+        });
+    }
+    out
+}
+
+impl RelationsReport {
+    /// Statistics of a set of per-relation errors (`total` = relations in the file).
+    pub fn from_errors(errors: &[RelationError], total: usize) -> RelationsReport {
+        let t: Vec<f64> = errors.iter().map(|e| e.trans).collect();
+        let r: Vec<f64> = errors.iter().map(|e| e.rot_deg).collect();
+        let sq = |v: &[f64]| v.iter().map(|x| x * x).collect::<Vec<_>>();
+        RelationsReport {
+            matched: t.len(),
+            total,
+            abs_trans: MeanStd::of(&t),
+            sq_trans: MeanStd::of(&sq(&t)),
+            abs_rot_deg: MeanStd::of(&r),
+            sq_rot_deg: MeanStd::of(&sq(&r)),
+        }
+    }
+}
+
 /// Score `traj` on `relations`: relation stamps are matched to `trajectory stamp + offset`
 /// (the trajectory's clock shifted onto the relations' clock) within `tolerance` seconds.
 pub fn relations_error(
@@ -134,30 +191,11 @@ pub fn relations_error(
     offset: f64,
     tolerance: f64,
 ) -> Result<RelationsReport, MetricsError> {
-    let (mut t, mut r) = (Vec::new(), Vec::new());
-    for rel in relations {
-        let (Some((_, p1)), Some((_, p2))) = (
-            traj.at(rel.t1 - offset, tolerance),
-            traj.at(rel.t2 - offset, tolerance),
-        ) else {
-            continue;
-        };
-        let e = p1.inverse().compose(&p2).compose(&rel.relative.inverse());
-        t.push(e.x.hypot(e.y));
-        r.push(e.yaw.abs().to_degrees());
-    }
-    if t.is_empty() {
+    let errors = relation_errors(relations, traj, offset, tolerance);
+    if errors.is_empty() {
         return Err(MetricsError::NoMatches { offset, tolerance });
     }
-    let sq = |v: &[f64]| v.iter().map(|x| x * x).collect::<Vec<_>>();
-    Ok(RelationsReport {
-        matched: t.len(),
-        total: relations.len(),
-        abs_trans: MeanStd::of(&t),
-        sq_trans: MeanStd::of(&sq(&t)),
-        abs_rot_deg: MeanStd::of(&r),
-        sq_rot_deg: MeanStd::of(&sq(&r)),
-    })
+    Ok(RelationsReport::from_errors(&errors, relations.len()))
 }
 
 /// Absolute trajectory error after SE(2) alignment.

@@ -1,0 +1,71 @@
+//! Per-relation errors on Intel: for each of the matchable Kümmerle relations, the node
+//! indices of its two ends, the true distance, and the error of the mapper's and the
+//! GMapping-corrected poses. Shows whether the error sits on consecutive scans or loop pairs.
+//!
+//! `cargo run --release -p slam --example diag_relations -- [SEED] [CONFIG]`
+use std::path::PathBuf;
+
+use slam::metrics::read_relations;
+use slam::{INTEL_GFS_TO_UNIX, Mapper2d, MapperConfig, ReadOptions, Trajectory};
+
+fn main() -> Result<(), Box<dyn std::error::Error>> {
+    let args: Vec<String> = std::env::args().collect();
+    let root = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("..");
+    let data = root.join("../shared/data/real/carmen");
+    let config = args
+        .get(2)
+        .map(PathBuf::from)
+        .unwrap_or(root.join("configs/slam/carmen.json"));
+    let cfg = MapperConfig::load(&config)?;
+    let mut noise = cfg.odometry_noise;
+    if let Some(s) = args.get(1) {
+        noise.seed = s.parse()?;
+    }
+    let log = slam::read_log(&data.join("intel.gfs.log"), &ReadOptions::default())?;
+    let mut scans = log.scans;
+    let truth: Vec<_> = scans.iter().map(|s| s.odom).collect();
+    for (s, o) in scans.iter_mut().zip(noise.perturb(&truth)) {
+        s.odom = o;
+    }
+    let mut mapper = Mapper2d::new(cfg);
+    for s in &scans {
+        mapper.insert(s, s.odom);
+    }
+    mapper.finish();
+    let traj = mapper.trajectory();
+    let gfs = Trajectory::new(
+        scans
+            .iter()
+            .zip(&truth)
+            .map(|(s, p)| (s.timestamp, *p))
+            .collect(),
+    );
+    let rels = read_relations(&data.join("intel.relations"))?;
+    println!("i j gap dist_m err_m err_deg gfs_err_m gfs_err_deg");
+    for rel in &rels {
+        let (Some((i, p1)), Some((j, p2))) = (
+            traj.at(rel.t1 - INTEL_GFS_TO_UNIX, 0.006),
+            traj.at(rel.t2 - INTEL_GFS_TO_UNIX, 0.006),
+        ) else {
+            continue;
+        };
+        let (Some((_, g1)), Some((_, g2))) = (
+            gfs.at(rel.t1 - INTEL_GFS_TO_UNIX, 0.006),
+            gfs.at(rel.t2 - INTEL_GFS_TO_UNIX, 0.006),
+        ) else {
+            continue;
+        };
+        let e = p1.inverse().compose(&p2).compose(&rel.relative.inverse());
+        let g = g1.inverse().compose(&g2).compose(&rel.relative.inverse());
+        println!(
+            "{i} {j} {} {:.3} {:.4} {:.3} {:.4} {:.3}",
+            j as i64 - i as i64,
+            rel.relative.x.hypot(rel.relative.y),
+            e.x.hypot(e.y),
+            e.yaw.abs().to_degrees(),
+            g.x.hypot(g.y),
+            g.yaw.abs().to_degrees()
+        );
+    }
+    Ok(())
+}
