@@ -9,6 +9,10 @@
 //! * resize: nearest neighbour when enlarging; when shrinking, each output cell covers a box
 //!   of source cells and is Occupied if any of them is (thin walls survive), else the majority
 //!   of Free vs Unknown (ties → Free).
+//!
+//! With `native` the crop is a `size × size` window at the map's own resolution instead (no
+//! resize): tiles for a fully convolutional generator that is later run tiled (`clean --tiled`)
+//! at the resolution it was trained at, so walls keep their width in cells.
 use ogm::{Cell, GridMeta, Pose2, TrinaryGrid};
 use rand::Rng;
 use serde::{Deserialize, Serialize};
@@ -27,6 +31,9 @@ pub struct AugmentParams {
     pub crop_max: f64,
     /// Output images are `size × size` cells.
     pub size: usize,
+    /// Crop a `size × size` window at native resolution (no resize); `crop_min`/`crop_max`
+    /// are then unused.
+    pub native: bool,
 }
 
 impl Default for AugmentParams {
@@ -36,6 +43,7 @@ impl Default for AugmentParams {
             crop_min: 0.6,
             crop_max: 1.0,
             size: 256,
+            native: false,
         }
     }
 }
@@ -206,15 +214,20 @@ pub fn crop_resize(src: &TrinaryGrid, x0: i64, y0: i64, side: usize, size: usize
     TrinaryGrid::from_vec(meta, out).unwrap_or_else(|| TrinaryGrid::new(meta, Cell::Unknown))
 }
 
-/// Apply one drawn augmentation to a grid.
-pub fn apply(src: &TrinaryGrid, draw: &AugmentDraw, size: usize) -> TrinaryGrid {
+/// Apply one drawn augmentation to a grid: a crop of `draw.crop` of the longer side resized to
+/// `size`, or with `native` a `size`-cell window at the grid's own resolution.
+pub fn apply(src: &TrinaryGrid, draw: &AugmentDraw, size: usize, native: bool) -> TrinaryGrid {
     let rotated = if draw.angle == 0.0 {
         src.clone()
     } else {
         rotate(src, draw.angle)
     };
     let (w, h) = (rotated.width() as i64, rotated.height() as i64);
-    let side = ((draw.crop * w.max(h) as f64).round() as i64).max(1);
+    let side = if native {
+        size as i64
+    } else {
+        ((draw.crop * w.max(h) as f64).round() as i64).max(1)
+    };
     // Offsets range over every position where the window covers the canvas as much as it can.
     let pick = |len: i64, t: f64| {
         let (lo, hi) = ((len - side).min(0), (len - side).max(0));
@@ -232,6 +245,7 @@ pub fn apply_pair(
     clean: &TrinaryGrid,
     draw: &AugmentDraw,
     size: usize,
+    native: bool,
 ) -> Result<(TrinaryGrid, TrinaryGrid), AgentError> {
     let (a, b) = (erroneous.meta(), clean.meta());
     if a.width != b.width || a.height != b.height || (a.resolution - b.resolution).abs() > 1e-12 {
@@ -240,7 +254,10 @@ pub fn apply_pair(
             a.width, a.height, a.resolution, b.width, b.height, b.resolution
         )));
     }
-    Ok((apply(erroneous, draw, size), apply(clean, draw, size)))
+    Ok((
+        apply(erroneous, draw, size, native),
+        apply(clean, draw, size, native),
+    ))
 }
 
 #[cfg(test)]
@@ -342,7 +359,7 @@ mod tests {
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
         for _ in 0..5 {
             let d = AugmentDraw::sample(&AugmentParams::default(), &mut rng);
-            let (a, b) = apply_pair(&err, &clean, &d, 32).unwrap();
+            let (a, b) = apply_pair(&err, &clean, &d, 32, false).unwrap();
             assert_eq!((a.width(), b.height()), (32, 32));
             // Wherever the erroneous map knows a cell it agrees with the clean map.
             let mut known = 0;
@@ -355,12 +372,43 @@ mod tests {
             assert!(known > 0);
         }
         let small = grid_from(3, 3, |_, _| Cell::Free);
-        assert!(apply_pair(&small, &clean, &AugmentDraw::IDENTITY, 8).is_err());
+        assert!(apply_pair(&small, &clean, &AugmentDraw::IDENTITY, 8, false).is_err());
         let p = AugmentParams {
             crop_min: 0.9,
             crop_max: 0.5,
             ..AugmentParams::default()
         };
         assert!(p.validate().unwrap_err().to_string().contains("crop_min"));
+    }
+
+    #[test]
+    fn native_crop_keeps_resolution_and_cells() {
+        // A 60×50 map with a wall column at x = 30; a native 16-cell window is a plain copy.
+        let g = grid_from(
+            60,
+            50,
+            |x, _| {
+                if x == 30 { Cell::Occupied } else { Cell::Free }
+            },
+        );
+        let draw = AugmentDraw {
+            angle: 0.0,
+            crop: 0.3,
+            u: 0.5,
+            v: 0.0,
+        };
+        let t = apply(&g, &draw, 16, true);
+        assert_eq!((t.width(), t.height()), (16, 16));
+        assert!((t.resolution() - 0.05).abs() < 1e-12);
+        // u = 0.5 puts the window at x0 = round(44 · 0.5) = 22, so the wall is column 8.
+        for y in 0..16 {
+            for x in 0..16 {
+                let want = if x == 8 { Cell::Occupied } else { Cell::Free };
+                assert_eq!(t.get(x, y), Some(&want), "({x}, {y})");
+            }
+        }
+        // The same draw without `native` resizes 30% of the longer side (18 cells) to 16.
+        let r = apply(&g, &draw, 16, false);
+        assert!((r.resolution() - 0.05 * 18.0 / 16.0).abs() < 1e-12);
     }
 }

@@ -380,8 +380,9 @@ pub fn make_sample(
         &c.augment,
         &mut ChaCha8Rng::seed_from_u64(sub_seed(seed, 3)),
     );
-    let (a, paired) = augment::apply_pair(&ep.observed, &ep.clean, &draw_a, size)?;
-    let b = augment::apply(&ep.clean, &draw_b, size);
+    let (a, paired) =
+        augment::apply_pair(&ep.observed, &ep.clean, &draw_a, size, c.augment.native)?;
+    let b = augment::apply(&ep.clean, &draw_b, size, c.augment.native);
     let name = sample_name(id, agent);
     let s = job.split.as_str();
     let files = SampleFiles {
