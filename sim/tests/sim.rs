@@ -468,3 +468,113 @@ fn furniture_is_seeded_clear_of_walls_and_occludes() {
         }
     }
 }
+
+/// PseudoSLAM's beam, transcribed directly (no padded grid, no seen-cell or beam skipping, no
+/// direction cache): samples at integer radii rounded half to even; the last one written is the
+/// first obstacle at r > 0, or the one before the grid's edge, or the range.
+fn reference_beam(world: &World, col: f64, row: f64, phi: f64, range_px: usize) -> Vec<(i64, i64)> {
+    let (s, c) = (phi.sin(), phi.cos());
+    let mut out = Vec::new();
+    for r in 0..=range_px {
+        let rf = r as f64;
+        let ix = (col + c * rf).round_ties_even() as i64;
+        let iy = (row + s * rf).round_ties_even() as i64;
+        if world.meta().checked(ix, iy).is_none() {
+            break;
+        }
+        out.push((ix, iy));
+        if r > 0 && world.is_occupied_cell(ix, iy) {
+            break;
+        }
+    }
+    out
+}
+
+#[test]
+fn pixel_engine_fast_paths_equal_a_direct_transcription_of_the_original_scan() {
+    let plan = sample_plan("1f99717550c31ae321ca2313edceedcc");
+    for name in ["pseudoslam-gym", "pseudoslam-demo"] {
+        let mut cfg = preset(name);
+        cfg.errors.pseudoslam.severity = 0.0; // the error-free map alone
+        cfg.start.random = true;
+        let world = World::from_plan(&plan, &cfg, 5).unwrap();
+        let meta = *world.meta();
+        let range_px = (cfg.laser.range_m / cfg.resolution_m).round_ties_even() as usize;
+        let mut sim = Simulator::new(world.clone(), &cfg, 5).unwrap();
+        let offsets: Vec<f64> = sim
+            .laser_scan(&sim.true_pose())
+            .angles
+            .iter()
+            .map(|a| -a)
+            .collect();
+        let mut want: Vec<Option<bool>> = vec![None; meta.len()];
+        let mut scan_into = |want: &mut Vec<Option<bool>>, p: &Pose2| {
+            let (gx, gy) = meta.world_to_grid(p.x, p.y);
+            for a in &offsets {
+                for (ix, iy) in reference_beam(&world, gx - 0.5, gy - 0.5, p.yaw - a, range_px) {
+                    want[meta.index(ix as usize, iy as usize)] =
+                        Some(world.is_occupied_cell(ix, iy));
+                }
+            }
+        };
+        let mut turns = 0;
+        for (i, a) in sim::random_actions(250, 77).into_iter().enumerate() {
+            // Turns in place exercise the skipped repeated beams; "LLRRF" revisits, at the next
+            // position, headings already cast at the previous one (which must not be skipped).
+            let pattern = [
+                Action::Left,
+                Action::Left,
+                Action::Right,
+                Action::Right,
+                Action::Forward,
+            ];
+            let a = if i % 20 < 5 { a } else { pattern[i % 5] };
+            turns += usize::from(a != Action::Forward);
+            sim.step(a);
+        }
+        assert!(turns > 100);
+        for p in sim.trajectory_true() {
+            scan_into(&mut want, &Pose2::new(p.x, p.y, p.yaw));
+        }
+        // Scans from outside the grid and on its edge take the bounds-checked path.
+        let edge = [
+            Pose2::new(meta.origin.x - 0.7, meta.origin.y + 1.0, 0.3),
+            Pose2::new(meta.origin.x + 0.01, meta.origin.y + 0.01, 0.8),
+        ];
+        for p in &edge {
+            sim.scan_from(*p);
+            scan_into(&mut want, p);
+        }
+        let got = sim.error_free_map();
+        let mut observed = 0;
+        for (i, w) in want.iter().enumerate() {
+            let expect = match w {
+                None => Cell::Unknown,
+                Some(true) => Cell::Occupied,
+                Some(false) => Cell::Free,
+            };
+            assert_eq!(got.data()[i], expect, "{name}: cell {i}");
+            observed += usize::from(w.is_some());
+        }
+        assert_eq!(sim.error_free_builder().n_observed(), observed);
+        assert!(observed > 1000, "{name}: only {observed} cells observed");
+        // The laser scan's ranges agree too, in and outside the grid.
+        let res = meta.resolution;
+        for p in sim.trajectory_true().iter().step_by(7) {
+            let pose = Pose2::new(p.x, p.y, p.yaw);
+            let scan = sim.laser_scan(&pose);
+            let (gx, gy) = meta.world_to_grid(p.x, p.y);
+            for (k, a) in offsets.iter().enumerate() {
+                let b = reference_beam(&world, gx - 0.5, gy - 0.5, p.yaw - a, range_px);
+                let hit = b.len() > 1 && {
+                    let (ix, iy) = b[b.len() - 1];
+                    world.is_occupied_cell(ix, iy)
+                };
+                assert_eq!(scan.hits[k], hit, "{name}: beam {k} hit");
+                if hit {
+                    assert_eq!(scan.ranges[k], (b.len() - 1) as f64 * res);
+                }
+            }
+        }
+    }
+}
