@@ -508,7 +508,7 @@ fn pixel_engine_fast_paths_equal_a_direct_transcription_of_the_original_scan() {
             .map(|a| -a)
             .collect();
         let mut want: Vec<Option<bool>> = vec![None; meta.len()];
-        let mut scan_into = |want: &mut Vec<Option<bool>>, p: &Pose2| {
+        let scan_into = |want: &mut Vec<Option<bool>>, p: &Pose2| {
             let (gx, gy) = meta.world_to_grid(p.x, p.y);
             for a in &offsets {
                 for (ix, iy) in reference_beam(&world, gx - 0.5, gy - 0.5, p.yaw - a, range_px) {
