@@ -239,9 +239,9 @@ pub(crate) fn directions(yaw: f64, offsets: &[f64]) -> Vec<[f64; 2]> {
 /// position with headings 10° apart, so most beams of a scan repeat a beam of the previous one.
 /// A beam from the same position with bit-identical direction visits the same samples, all of
 /// them already SEEN, so skipping it changes nothing. Directions are interned to small ids once
-/// per direction table, so the test is one array read per beam. The memo starts at the second
-/// scan from a position, so scans from ever-new positions (forward moves, random poses) pay
-/// nothing for it.
+/// per direction table, so the test is one array read per beam. A table is interned only when
+/// a second scan from the same position uses it, so scans from ever-new positions with
+/// ever-new headings (random poses, continuous motion) pay nothing for it.
 #[derive(Clone, Debug, Default)]
 pub(crate) struct BeamMemo {
     ids: std::collections::HashMap<(u64, u64), u32, FastHash>,
@@ -297,7 +297,8 @@ impl BeamMemo {
 
     /// Prepare a scan from pixel position (col, row) with the directions of DirCache slot `j`
     /// (built for `yaw`); returns the beams' ids, their done stamps and the current stamp, or
-    /// `None` for the first scan from a new position (nothing to skip, nothing recorded).
+    /// `None` for a first scan from a new position with a table not interned yet (nothing to
+    /// skip, nothing recorded).
     pub(crate) fn begin(
         &mut self,
         col: f64,
@@ -307,22 +308,28 @@ impl BeamMemo {
         table: &[[f64; 2]],
     ) -> Option<(&[u32], &mut [u32], u32)> {
         let pos = (col.to_bits(), row.to_bits());
+        let key = yaw.to_bits();
+        let interned = self
+            .slots
+            .get(j)
+            .is_some_and(|s| s.0 == key && s.1.len() == table.len());
         if pos != self.pos || self.stamp == 0 {
             self.pos = pos;
             self.invalidate();
-            return None;
+            if !interned {
+                return None;
+            }
         }
-        if self.ids.len() + table.len() > MAX_DIRECTIONS {
-            self.ids.clear();
-            self.slots.clear();
-            self.done.clear();
-            self.invalidate();
-        }
-        if self.slots.len() <= j {
-            self.slots.resize(j + 1, (0, Vec::new()));
-        }
-        let key = yaw.to_bits();
-        if self.slots[j].0 != key || self.slots[j].1.len() != table.len() {
+        if !interned {
+            if self.ids.len() + table.len() > MAX_DIRECTIONS {
+                self.ids.clear();
+                self.slots.clear();
+                self.done.clear();
+                self.invalidate();
+            }
+            if self.slots.len() <= j {
+                self.slots.resize(j + 1, (0, Vec::new()));
+            }
             let ids = &mut self.ids;
             let done = &mut self.done;
             let list = table
@@ -394,5 +401,50 @@ mod tests {
         }
         assert!(c.keys.len() == DIR_CACHE_LEN);
         assert!(c.find(0.3).is_none());
+    }
+
+    #[test]
+    fn beam_memo_keeps_ids_per_direction_and_forgets_on_move_and_overflow() {
+        let offsets: Vec<f64> = (0..180).map(|k| (k as f64 - 90.0).to_radians()).collect();
+        let mut dirs = DirCache::default();
+        let mut memo = BeamMemo::default();
+        let (j0, j1) = (dirs.index(0.0, &offsets), dirs.index(0.5, &offsets));
+        // First scan at a new position with a fresh table: no memo.
+        assert!(memo.begin(1.0, 2.0, j0, 0.0, dirs.table(j0)).is_none());
+        let (ids, done, stamp) = memo.begin(1.0, 2.0, j0, 0.0, dirs.table(j0)).unwrap();
+        assert_eq!(ids.len(), 180);
+        let id = ids[7] as usize;
+        assert_ne!(done[id], stamp);
+        done[id] = stamp;
+        let (ids, done, stamp) = memo.begin(1.0, 2.0, j0, 0.0, dirs.table(j0)).unwrap();
+        assert_eq!(done[ids[7] as usize], stamp, "same position: remembered");
+        assert_ne!(done[ids[8] as usize], stamp);
+        // An interned table is used from the first scan at a new position, but marks are gone.
+        let (ids, done, stamp) = memo.begin(1.5, 2.0, j0, 0.0, dirs.table(j0)).unwrap();
+        assert_ne!(done[ids[7] as usize], stamp, "moved: forgotten");
+        // Equal direction bits share an id across tables.
+        let t0: Vec<[f64; 2]> = dirs.table(j0).to_vec();
+        let t1: Vec<[f64; 2]> = dirs.table(j1).to_vec();
+        let ids0 = ids.to_vec();
+        let ids1 = memo.begin(1.5, 2.0, j1, 0.5, &t1).unwrap().0.to_vec();
+        for a in 0..180 {
+            for b in 0..180 {
+                assert_eq!(ids0[a] == ids1[b], t0[a] == t1[b]);
+            }
+        }
+        memo.invalidate();
+        let (ids, done, stamp) = memo.begin(1.5, 2.0, j0, 0.0, dirs.table(j0)).unwrap();
+        assert!(ids.iter().all(|&i| done[i as usize] != stamp));
+        // Enough distinct headings to overflow the interner: it starts over, ids stay valid.
+        for k in 0..(MAX_DIRECTIONS / 180 + 5) {
+            let yaw = 1.0 + k as f64 * 1e-3;
+            let j = dirs.index(yaw, &offsets);
+            let t = dirs.table(j).to_vec();
+            let _ = memo.begin(3.0, 3.0, j, yaw, &t);
+            let (ids, done, _) = memo.begin(3.0, 3.0, j, yaw, &t).unwrap();
+            assert_eq!(ids.len(), 180);
+            assert!(ids.iter().all(|&i| (i as usize) < done.len()));
+        }
+        assert!(memo.ids.len() <= MAX_DIRECTIONS);
     }
 }
