@@ -165,27 +165,35 @@ def bench(path, iters=10, warmup=3):
 
     for _ in range(warmup):
         step()
-    times = []
+    # process_time() is the CPU time of all of the process's threads: on a shared, loaded box it
+    # is the fairer number next to the Rust bench's cpu_median_s.
+    times, cpus = [], []
     for _ in range(iters):
-        t0 = time.perf_counter(); step(); times.append(time.perf_counter() - t0)
+        t0, c0 = time.perf_counter(), time.process_time()
+        step()
+        times.append(time.perf_counter() - t0); cpus.append(time.process_time() - c0)
     med = statistics.median(times)
     print(json.dumps({"bench": "train_iter", "impl": "torch", "torch": torch.__version__, "config": path, "size": s,
                       "threads": torch.get_num_threads(), "median_s": round(med, 4), "min_s": round(min(times), 4),
-                      "max_s": round(max(times), 4), "it_per_s": round(1 / med, 3),
+                      "max_s": round(max(times), 4), "cpu_median_s": round(statistics.median(cpus), 4), "it_per_s": round(1 / med, 3),
                       "g_params": sum(p.numel() for p in g.parameters()), "d_params": sum(p.numel() for p in d.parameters())}))
     with torch.no_grad():
         for side in sorted({256, s}, reverse=True):
             x = torch.rand(1, m["input_nc"], side, side) * 2 - 1
             for _ in range(2):
                 g(x)
-            ts = []
+            ts, cs = [], []
             for _ in range(5):
-                t0 = time.perf_counter(); g(x); ts.append(time.perf_counter() - t0)
+                t0, c0 = time.perf_counter(), time.process_time()
+                g(x)
+                ts.append(time.perf_counter() - t0); cs.append(time.process_time() - c0)
             print(json.dumps({"bench": "g_inference", "impl": "torch", "config": path, "side": side,
-                              "threads": torch.get_num_threads(), "median_s": round(statistics.median(ts), 4)}))
+                              "threads": torch.get_num_threads(), "median_s": round(statistics.median(ts), 4),
+                              "cpu_median_s": round(statistics.median(cs), 4)}))
 
 
 if __name__ == "__main__":
     torch.manual_seed(0)
+    torch.set_num_threads(2)  # the Rust bench's rayon pool on the 2-core box
     for p in sys.argv[1:] or ["configs/gan/cpu-small.json"]:
         bench(p)

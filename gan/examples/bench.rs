@@ -13,6 +13,27 @@ use gan::{GanConfig, Generator, InitType, Trainer};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
+/// On-CPU seconds of all threads of this process (sum of `/proc/self/task/*/schedstat`, ns), so
+/// a shared, loaded box does not inflate the numbers the way wall time does. Rayon's workers live
+/// for the whole process, so no exited thread's time is lost between two readings.
+fn process_cpu_s() -> f64 {
+    let Ok(dir) = std::fs::read_dir("/proc/self/task") else {
+        return f64::NAN;
+    };
+    dir.filter_map(|e| e.ok())
+        .filter_map(|e| std::fs::read_to_string(e.path().join("schedstat")).ok())
+        .filter_map(|s| s.split_whitespace().next()?.parse::<f64>().ok())
+        .sum::<f64>()
+        * 1e-9
+}
+
+/// Wall and CPU seconds of `f`.
+fn timed(f: impl FnOnce()) -> (f64, f64) {
+    let (c0, t0) = (process_cpu_s(), Instant::now());
+    f();
+    (t0.elapsed().as_secs_f64(), process_cpu_s() - c0)
+}
+
 fn median(mut v: Vec<f64>) -> f64 {
     v.sort_by(f64::total_cmp);
     v[v.len() / 2]
@@ -58,22 +79,23 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         for _ in 0..warmup {
             t.step();
         }
-        let times: Vec<f64> = (0..iters)
+        let (times, cpus): (Vec<f64>, Vec<f64>) = (0..iters)
             .map(|_| {
-                let t0 = Instant::now();
-                t.step();
-                t0.elapsed().as_secs_f64()
+                timed(|| {
+                    t.step();
+                })
             })
-            .collect();
+            .unzip();
         let m = median(times.clone());
         println!(
-            "{{\"bench\":\"train_iter\",\"config\":\"{}\",\"size\":{s},\"ngf\":{},\"n_blocks\":{},\"ndf\":{},\"threads\":{threads},\"median_s\":{m:.4},\"min_s\":{:.4},\"max_s\":{:.4},\"it_per_s\":{:.3},\"g_params\":{},\"d_params\":{}}}",
+            "{{\"bench\":\"train_iter\",\"config\":\"{}\",\"size\":{s},\"ngf\":{},\"n_blocks\":{},\"ndf\":{},\"threads\":{threads},\"median_s\":{m:.4},\"min_s\":{:.4},\"max_s\":{:.4},\"cpu_median_s\":{:.4},\"it_per_s\":{:.3},\"g_params\":{},\"d_params\":{}}}",
             path.display(),
             cfg.model.ngf,
             cfg.model.n_blocks,
             cfg.model.ndf,
             times.iter().cloned().fold(f64::INFINITY, f64::min),
             times.iter().cloned().fold(0.0, f64::max),
+            median(cpus),
             1.0 / m,
             t.g.num_params(),
             t.d.num_params()
@@ -90,17 +112,18 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             for _ in 0..2 {
                 let _ = g.forward(x.clone()).into_data();
             }
-            let times: Vec<f64> = (0..5)
+            let (times, cpus): (Vec<f64>, Vec<f64>) = (0..5)
                 .map(|_| {
-                    let t0 = Instant::now();
-                    let _ = g.forward(x.clone()).into_data();
-                    t0.elapsed().as_secs_f64()
+                    timed(|| {
+                        let _ = g.forward(x.clone()).into_data();
+                    })
                 })
-                .collect();
+                .unzip();
             println!(
-                "{{\"bench\":\"g_inference\",\"config\":\"{}\",\"side\":{side},\"threads\":{threads},\"median_s\":{:.4}}}",
+                "{{\"bench\":\"g_inference\",\"config\":\"{}\",\"side\":{side},\"threads\":{threads},\"median_s\":{:.4},\"cpu_median_s\":{:.4}}}",
                 path.display(),
-                median(times)
+                median(times),
+                median(cpus)
             );
             if side == s {
                 break;

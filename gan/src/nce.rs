@@ -117,15 +117,36 @@ pub fn patch_nce_loss(q: Tensor<2>, k: Tensor<2>, batch: usize, tau: f64) -> Ten
 
 /// Per-row entropy of `softmax(scores)` for `scores: [B, N, N]`, computed stably as
 /// `logsumexp(z) − Σ softmax(z)·z`. Returns `[B, N]` on the host.
+///
+/// Computed on the host in f64 from the score values: no gradient is needed, and one pass per
+/// row replaces the five full-matrix tensor ops (max, exp, sum, log, softmax) it took on Flex.
 pub fn row_entropies(scores: Tensor<3>) -> Vec<Vec<f32>> {
-    let [b, n, _] = scores.dims();
-    let s = scores.detach();
-    let m = s.clone().max_dim(2); // [B, N, 1]
-    let lse = (s.clone() - m.clone()).exp().sum_dim(2).log() + m;
-    let a = softmax(s.clone(), 2);
-    let h = lse - (a * s).sum_dim(2);
-    let v: Vec<f32> = h.into_data().try_into_vec_as::<f32>().unwrap_or_default();
-    (0..b).map(|i| v[i * n..(i + 1) * n].to_vec()).collect()
+    let [b, n, m] = scores.dims();
+    let v: Vec<f32> = scores
+        .detach()
+        .into_data()
+        .try_into_vec_as::<f32>()
+        .unwrap_or_default();
+    let row_entropy = |z: &[f32]| -> f32 {
+        let mx = z.iter().copied().fold(f32::NEG_INFINITY, f32::max) as f64;
+        let (mut sum, mut dot) = (0.0f64, 0.0f64);
+        for &zi in z {
+            let e = (zi as f64 - mx).exp();
+            sum += e;
+            dot += e * zi as f64;
+        }
+        (mx + sum.ln() - dot / sum) as f32
+    };
+    (0..b)
+        .map(|i| {
+            (0..n)
+                .map(|r| {
+                    let o = (i * n + r) * m;
+                    v.get(o..o + m).map_or(f32::NAN, row_entropy)
+                })
+                .collect()
+        })
+        .collect()
 }
 
 /// Indices of the `n` lowest entropies, ascending (stable: ties keep position order).
@@ -156,10 +177,30 @@ pub fn qs_select(scores: Tensor<3>, n: usize) -> (Tensor<3>, Vec<Vec<usize>>) {
 }
 
 /// QS-Attn global attention of raw source features `[B, C, H, W]`: `S = X·Xᵀ` (no scaling), then
-/// [`qs_select`].
+/// the `n` lowest-entropy rows of `softmax(S)`, as [`qs_select`].
+///
+/// Same values as `qs_select(S, n).0` (test `qs_attention_matches_qs_select`), but only the
+/// selected rows are built on the autodiff graph: softmax is row-wise, so softmax-then-select
+/// equals select-then-softmax, and `S`'s picked rows are `X_picked·Xᵀ`. The entropies need every
+/// row but no gradient, so the full `S` is computed detached. At 256² (N = 4096, n = 256) this
+/// keeps a 16× smaller matrix, and its softmax backward, on the graph.
 pub fn qs_attention(feat: Tensor<4>, n: usize) -> Tensor<3> {
     let [b, c, h, w] = feat.dims();
     let x = feat.reshape([b, c, h * w]).swap_dims(1, 2); // [B, N, C]
-    let s = x.clone().matmul(x.swap_dims(1, 2));
-    qs_select(s, n).0
+    let xd = x.clone().detach();
+    let ent = row_entropies(xd.clone().matmul(xd.swap_dims(1, 2)));
+    let dev = x.device();
+    let rows: Vec<Tensor<3>> = ent
+        .iter()
+        .enumerate()
+        .map(|(i, e)| {
+            let picks = lowest_entropy_rows(e, n);
+            let ids: Vec<i64> = picks.iter().map(|&r| r as i64).collect();
+            let ids = Tensor::<1, Int>::from_data(TensorData::new(ids, [picks.len()]), &dev);
+            let xb = x.clone().narrow(0, i, 1); // [1, N, C]
+            let q = xb.clone().select(1, ids); // [1, n, C]
+            softmax(q.matmul(xb.swap_dims(1, 2)), 2) // [1, n, N]
+        })
+        .collect();
+    Tensor::cat(rows, 0)
 }

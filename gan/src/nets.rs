@@ -48,6 +48,103 @@ pub(crate) fn conv(
     c
 }
 
+/// A stride-1 conv with zero padding `pad` as im2col and one matmul: `W[Co, Ci·k²]` times the
+/// `k²` shifted views of the padded input stacked to `[Ci·k², B·Ho·Wo]`.
+///
+/// Same math as `Conv2d::forward` with these weights (test `gemm_conv_matches_flex_conv`), but
+/// on Flex it is several times faster for the shapes of CUT's nets, forward and above all
+/// backward: Burn's generic conv backward computes the weight gradient as a conv whose kernel is
+/// the whole output gradient, while here autodiff differentiates one matmul and k² slices.
+pub fn conv2d_gemm(
+    x: Tensor<4>,
+    weight: Tensor<4>,
+    bias: Option<Tensor<1>>,
+    pad: usize,
+) -> Tensor<4> {
+    let [b, ci, h, w] = x.dims();
+    let [co, _, k, _] = weight.dims();
+    let (ho, wo) = (h + 2 * pad + 1 - k, w + 2 * pad + 1 - k);
+    // Channels first, so the columns of all images form one matrix and one matmul covers the batch.
+    let x = x.swap_dims(0, 1);
+    let x = if pad > 0 {
+        x.pad([(pad, pad), (pad, pad)], PadMode::Constant(0.0))
+    } else {
+        x
+    };
+    let mut taps = Vec::with_capacity(k * k);
+    for ky in 0..k {
+        for kx in 0..k {
+            taps.push(x.clone().slice([0..ci, 0..b, ky..ky + ho, kx..kx + wo]));
+        }
+    }
+    // [Ci, k², B, Ho, Wo]: row ci·k² + ky·k + kx, as the weight's [Co, Ci, k, k] layout.
+    let cols = Tensor::stack::<5>(taps, 1).reshape([ci * k * k, b * ho * wo]);
+    let y = weight.reshape([co, ci * k * k]).matmul(cols);
+    let y = match bias {
+        Some(bias) => y + bias.reshape([co, 1]),
+        None => y,
+    };
+    y.reshape([co, b, ho, wo]).swap_dims(0, 1)
+}
+
+/// Output channels a conv is widened to (zero filters, sliced off again) so that Flex computes
+/// its weight gradient with im2col + gemm rather than its small-channel direct path.
+const WIDE_OUT: usize = 17;
+
+/// Largest im2col matrix (elements) for which [`conv2d_gemm`] trains faster than Flex's conv:
+/// there the single matmul backward beats Flex's per-channel weight-gradient gemms with a
+/// 9-wide output; above it the k² slice copies of the input dominate (measured with
+/// `examples/conv_probe.rs`: 64→64 at 24² 7.0 → 5.5 ms, 32→64 at 48² 15 → 13 ms forward +
+/// backward, 64→32 at 48², 2.7 M elements, no gain).
+const GEMM_MAX_COLS: usize = 1 << 21;
+
+/// `c.forward(x)` for the stride-1, symmetric-zero-padding convs of these nets, choosing the
+/// formulation that trains fastest on Flex; every choice gives the same values and gradients to
+/// float rounding (test `conv_paths_match_flex_conv`).
+///
+/// Why: Burn computes a conv's weight gradient as a conv over the swapped batch and channel
+/// axes, i.e. with `batch` input channels and a k×k output. With batch ≤ 4 and ≤ 16 output
+/// channels Flex sends that to its small-channel direct kernel, which vectorises along a k-wide
+/// output row: CUT's 32→16 up-conv at 96² takes 130 ms forward + backward, 37 ms widened.
+/// Per shape, measured on the 2-core box (`examples/conv_probe.rs`):
+/// * no weight gradient (inference, the frozen D): Flex's conv, the fastest forward;
+/// * im2col matrix ≤ [`GEMM_MAX_COLS`] or ≤ 4 input channels: [`conv2d_gemm`];
+/// * batch ≤ 4 with 8–16 output channels: widened to [`WIDE_OUT`] zero filters (sliced off
+///   again), which costs at most 2× the forward but leaves the small-channel path;
+/// * otherwise Flex's conv.
+pub fn conv_forward(c: &Conv2d, x: Tensor<4>) -> Tensor<4> {
+    let w = c.weight.val();
+    let [co, ci, k, _] = w.dims();
+    let b = x.dims()[0];
+    let pad = match c.padding {
+        PaddingConfig2d::Valid => 0,
+        PaddingConfig2d::Explicit(t, l, bo, r) if t == l && t == bo && t == r => t,
+        _ => return c.forward(x),
+    };
+    if !w.is_require_grad() || c.groups != 1 || c.stride != [1, 1] || c.dilation != [1, 1] {
+        return c.forward(x);
+    }
+    let [_, _, h, wd] = x.dims();
+    let cols = ci * k * k * b * (h + 2 * pad + 1 - k) * (wd + 2 * pad + 1 - k);
+    if cols <= GEMM_MAX_COLS {
+        return conv2d_gemm(x, w, c.bias.as_ref().map(|b| b.val()), pad);
+    }
+    if b > 4 || co > 16 {
+        return c.forward(x);
+    }
+    let bias = c.bias.as_ref().map(|b| b.val());
+    if ci <= 4 {
+        return conv2d_gemm(x, w, bias, pad);
+    }
+    if co < 8 {
+        return c.forward(x);
+    }
+    let dev = w.device();
+    let w = Tensor::cat(vec![w, Tensor::zeros([WIDE_OUT - co, ci, k, k], &dev)], 0);
+    let bias = bias.map(|b| Tensor::cat(vec![b, Tensor::zeros([WIDE_OUT - co], &dev)], 0));
+    conv2d(x, w, bias, ConvOptions::new([1, 1], [pad, pad], [1, 1], 1)).narrow(1, 0, co)
+}
+
 fn inorm(c: usize, dev: &Device) -> InstanceNorm {
     // CUT: InstanceNorm2d(affine=False); Burn defaults to affine=true.
     InstanceNormConfig::new(c).with_affine(false).init(dev)
@@ -104,8 +201,11 @@ impl ResnetBlock {
     }
 
     pub fn forward(&self, x: Tensor<4>) -> Tensor<4> {
-        let h = relu(self.n1.forward(self.c1.forward(reflect(x.clone(), 1))));
-        x + self.n2.forward(self.c2.forward(reflect(h, 1)))
+        let h = relu(
+            self.n1
+                .forward(conv_forward(&self.c1, reflect(x.clone(), 1))),
+        );
+        x + self.n2.forward(conv_forward(&self.c2, reflect(h, 1)))
     }
 }
 
@@ -157,24 +257,24 @@ impl Generator {
         let nb = self.blocks.len();
         match idx {
             0 => reflect(x, 3),
-            1 => self.stem.forward(x),
+            1 => conv_forward(&self.stem, x),
             2 => self.stem_n.forward(x),
             3 | 6 | 10 => relu(x),
-            4 => self.down1.forward(x),
+            4 => conv_forward(&self.down1, x),
             5 => self.down1_n.forward(x),
             7 | 11 => blur_down(x),
-            8 => self.down2.forward(x),
+            8 => conv_forward(&self.down2, x),
             9 => self.down2_n.forward(x),
             i if i >= 12 && i < 12 + nb => self.blocks[i - 12].forward(x),
             i => match i - 12 - nb {
                 0 | 4 => blur_up(x),
-                1 => self.up1.forward(x),
+                1 => conv_forward(&self.up1, x),
                 2 => self.up1_n.forward(x),
                 3 | 7 => relu(x),
-                5 => self.up2.forward(x),
+                5 => conv_forward(&self.up2, x),
                 6 => self.up2_n.forward(x),
                 8 => reflect(x, 3),
-                9 => self.head.forward(x),
+                9 => conv_forward(&self.head, x),
                 _ => x.tanh(),
             },
         }
@@ -266,11 +366,11 @@ impl Discriminator {
 
     /// Raw patch scores (30×30 for a 256² input with 3 layers).
     pub fn forward(&self, x: Tensor<4>) -> Tensor<4> {
-        let mut h = blur_down(leaky_relu(self.first.forward(x), 0.2));
+        let mut h = blur_down(leaky_relu(conv_forward(&self.first, x), 0.2));
         for (c, n) in self.mids.iter().zip(&self.mid_norms) {
-            h = blur_down(leaky_relu(n.forward(c.forward(h)), 0.2));
+            h = blur_down(leaky_relu(n.forward(conv_forward(c, h)), 0.2));
         }
-        let h = leaky_relu(self.last_n.forward(self.last.forward(h)), 0.2);
-        self.out.forward(h)
+        let h = leaky_relu(self.last_n.forward(conv_forward(&self.last, h)), 0.2);
+        conv_forward(&self.out, h)
     }
 }

@@ -256,9 +256,13 @@ impl Trainer {
         let (fake, feats_k) = self.g.forward_with_taps(real, &self.cfg.nce_layers);
         let fake_b = fake.clone().narrow(0, 0, 1);
 
-        // D step.
-        let pred_fake = self.d.forward(fake_b.clone().detach());
-        let pred_real = self.d.forward(real_b);
+        // D step: fake and real in one batch of 2 (instance norm and convs act per image, so
+        // the scores are those of two separate passes, at one pass's op overhead).
+        let pred = self
+            .d
+            .forward(Tensor::cat(vec![fake_b.clone().detach(), real_b], 0));
+        let pred_fake = pred.clone().narrow(0, 0, 1);
+        let pred_real = pred.narrow(0, 1, 1);
         let loss_d = (pred_fake.powf_scalar(2.0).mean()
             + pred_real.sub_scalar(1.0).powf_scalar(2.0).mean())
         .mul_scalar(0.5);
