@@ -677,7 +677,7 @@ impl Simulator {
             // The per-beam offset is drawn before the beam is cast (casting draws nothing, so
             // the random stream is the original order).
             let shift = if with_err && self.params.pseudo_beam_sigma_px != 0.0 {
-                (normal(&mut self.rng) * self.params.pseudo_beam_sigma_px).round_ties_even() as i64
+                round_half_even(normal(&mut self.rng) * self.params.pseudo_beam_sigma_px) as i64
             } else {
                 0
             };

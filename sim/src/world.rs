@@ -8,6 +8,7 @@ use rand_chacha::ChaCha8Rng;
 
 use crate::SimError;
 use crate::config::{Engine, SimConfig};
+use crate::pixel::round_half_even;
 use crate::segments::{Segment, SegmentIndex};
 
 /// PseudoSLAM's obstacle border: 1 px from the JSON reader plus 10 px of padding, on the low
@@ -358,7 +359,7 @@ impl World {
                 {
                     return true;
                 }
-                let (px, py) = (col.round_ties_even() as i64, row.round_ties_even() as i64);
+                let (px, py) = (round_half_even(col) as i64, round_half_even(row) as i64);
                 self.crash_patch
                     .iter()
                     .any(|&(dx, dy)| self.is_occupied_cell(px + dx, py + dy))
@@ -523,8 +524,8 @@ fn make_circle(r: i64) -> Vec<(i64, i64)> {
             } else {
                 r as f64 * k as f64 / 29.0
             };
-            let y = (r as f64 + ang.sin() * rho).round_ties_even() as i64 - r;
-            let x = (r as f64 + ang.cos() * rho).round_ties_even() as i64 - r;
+            let y = round_half_even(r as f64 + ang.sin() * rho) as i64 - r;
+            let x = round_half_even(r as f64 + ang.cos() * rho) as i64 - r;
             // PseudoSLAM uses (row, col) = (y, x) image offsets; our rows are the same index.
             cells.push((x, y));
         }
