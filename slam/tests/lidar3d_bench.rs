@@ -42,6 +42,22 @@ fn thread_cpu_seconds() -> Option<f64> {
     Some(ns * 1e-9)
 }
 
+/// Thread CPU time where the OS reports it, else wall time.
+struct Clock(Instant, Option<f64>);
+
+impl Clock {
+    fn start() -> Self {
+        Clock(Instant::now(), thread_cpu_seconds())
+    }
+
+    fn seconds(&self) -> f64 {
+        match (self.1, thread_cpu_seconds()) {
+            (Some(a), Some(b)) => b - a,
+            _ => self.0.elapsed().as_secs_f64(),
+        }
+    }
+}
+
 fn median(mut v: Vec<f64>) -> f64 {
     v.sort_by(f64::total_cmp);
     v[v.len() / 2]
@@ -206,9 +222,17 @@ fn bench_vlp16_odometry() {
 
 /// The size: a VLP-16 in a 48 × 36 m L-shaped hall (9 m high, rack rows and pillars) leaves ≈ 7,500
 /// points after the 0.25 m voxel grid. Same settings as `bench_vlp16_odometry`.
+/// The size: a VLP-16 in a 48 × 36 m L-shaped hall (9 m high, rack rows and pillars)
+/// leaves ≈ 7,500 points after the 0.25 m voxel grid. Same settings as `bench_vlp16_odometry`.
 #[test]
 #[ignore]
 fn bench_vlp16_odometry_large() {
+    let (w, wp) = hall();
+    run_vlp16("vlp16_odometry_large", &w, &wp, 0.5f64.to_radians());
+}
+
+/// The large-hall world and its waypoints.
+fn hall() -> (World3, [[f64; 2]; 4]) {
     let poly = [
         [0.0, 0.0],
         [48.0, 0.0],
@@ -238,8 +262,67 @@ fn bench_vlp16_odometry_large() {
         }
     }
     let w = World3::from_polygon(&poly, 9.0, boxes).expect("world");
-    let wp = [[7.2, 8.0], [26.4, 8.0], [26.4, 10.0], [17.6, 10.0]];
-    run_vlp16("vlp16_odometry_large", &w, &wp, 0.5f64.to_radians());
+    (w, [[7.2, 8.0], [26.4, 8.0], [26.4, 10.0], [17.6, 10.0]])
+}
+
+/// Stage costs on the first 40 large-hall sweeps, each the best of 7 one-thread runs (the
+/// minimum is what a quiet core gives, whatever the load on a shared box): covariances
+/// (`CovCloud::new`, k = 10) and S2S GICP between consecutive sweeps from identity.
+#[test]
+#[ignore]
+fn micro_hall_stages() {
+    let (w, wp) = hall();
+    let truth = waypoint_trajectory(&wp, 0.8, 0.1, 0.1, 0.5f64.to_radians(), 2);
+    let clouds = simulate(
+        &w,
+        &truth[..40],
+        &Vlp16Config {
+            seed: 1,
+            ..Default::default()
+        },
+    )
+    .expect("sim");
+    let cfg = OdometryConfig::default();
+    let filtered: Vec<Vec<[f32; 3]>> = clouds
+        .iter()
+        .map(|c| {
+            voxel_grid(
+                &slam::lidar3d::crop_box(c, cfg.crop_half_size),
+                cfg.scan_voxel,
+            )
+        })
+        .collect();
+    let best =
+        |f: &(dyn Fn() -> f64 + Sync)| (0..7).map(|_| one_thread(f)).fold(f64::INFINITY, f64::min);
+    let t_cov = best(&|| {
+        let t = Clock::start();
+        for f in &filtered {
+            std::hint::black_box(CovCloud::new(f.clone(), cfg.s2s_k).expect("cov"));
+        }
+        t.seconds()
+    });
+    let scans: Vec<CovCloud> = filtered
+        .iter()
+        .map(|f| CovCloud::new(f.clone(), cfg.s2s_k).expect("cov"))
+        .collect();
+    let iters = std::sync::atomic::AtomicUsize::new(0);
+    let t_s2s = best(&|| {
+        let t = Clock::start();
+        let mut it = 0;
+        for p in scans.windows(2) {
+            it += align(&p[1], &p[0], &Isometry3::identity(), &cfg.s2s).iterations;
+        }
+        iters.store(it, std::sync::atomic::Ordering::Relaxed);
+        t.seconds()
+    });
+    let n = filtered.len() as f64;
+    println!(
+        "BENCH {{\"name\":\"hall_stages\",\"points_mean\":{:.0},\"cov_ms\":{:.3},\"s2s_ms\":{:.3},\"s2s_iterations_mean\":{:.2}}}",
+        filtered.iter().map(|f| f.len()).sum::<usize>() as f64 / n,
+        t_cov * 1e3 / n,
+        t_s2s * 1e3 / (n - 1.0),
+        iters.load(std::sync::atomic::Ordering::Relaxed) as f64 / (n - 1.0)
+    );
 }
 
 fn run_vlp16(name: &str, w: &World3, wp: &[[f64; 2]], tilt: f64) {
@@ -287,7 +370,7 @@ fn run_vlp16(name: &str, w: &World3, wp: &[[f64; 2]], tilt: f64) {
     let n = times.len();
     let mean = times.iter().sum::<f64>() / n as f64;
     println!(
-        "BENCH {{\"name\":\"{name}\",\"scans\":{n},\"raw_points\":{},\"filtered_points_median\":{},\"ms_median\":{:.3},\"ms_mean\":{mean:.3},\"ms_p90\":{:.3},\"cpu_ms_median\":{:.3},\"cpu_ms_mean\":{:.3},\"keyframes\":{},\"ate_m\":{:.4},\"s2s_iterations_mean\":{:.2},\"s2m_iterations_mean\":{:.2},\"stage_ms_mean\":{:?}}}",
+        "BENCH {{\"name\":\"{name}\",\"scans\":{n},\"raw_points\":{},\"filtered_points_median\":{},\"ms_median\":{:.3},\"ms_mean\":{mean:.3},\"ms_p90\":{:.3},\"cpu_ms_median\":{:.3},\"cpu_ms_mean\":{:.3},\"keyframes\":{},\"ate_m\":{:.6},\"s2s_iterations_mean\":{:.2},\"s2m_iterations_mean\":{:.2},\"stage_ms_mean\":{:?}}}",
         clouds[0].len(),
         median(npts),
         median(times.clone()),
