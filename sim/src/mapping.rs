@@ -8,6 +8,15 @@ use crate::config::{MapConfig, MapUpdate};
 /// Value stored by overwrite mode (any |l| above the thresholds' logits works).
 const OVERWRITE_L: f32 = 8.0;
 
+/// Per-cell state the update reads and writes together, in one cache line access: the
+/// log-odds and the scan stamp (log-odds mode: the last scan that updated the cell; any mode:
+/// non-zero ⇒ observed, so the observed flags are read only for cells with stamp 0).
+#[derive(Clone, Copy, Debug, Default)]
+struct CellState {
+    l: f32,
+    stamp: u32,
+}
+
 #[derive(Clone, Debug)]
 pub struct MapBuilder {
     meta: GridMeta,
@@ -16,9 +25,8 @@ pub struct MapBuilder {
     l_miss: f32,
     l_min: f32,
     l_max: f32,
-    logodds: Vec<f32>,
+    cells: Vec<CellState>,
     observed: Vec<bool>,
-    touched: Vec<u32>,
     scan_id: u32,
     n_observed: usize,
     n_observed_plan: usize,
@@ -40,9 +48,8 @@ impl MapBuilder {
             l_miss: logit(cfg.p_miss) as f32,
             l_min: logit(cfg.p_min) as f32,
             l_max: logit(cfg.p_max) as f32,
-            logodds: vec![0.0; meta.len()],
+            cells: vec![CellState::default(); meta.len()],
             observed: vec![false; meta.len()],
-            touched: vec![0; meta.len()],
             scan_id: 0,
             n_observed: 0,
             n_observed_plan: 0,
@@ -53,9 +60,10 @@ impl MapBuilder {
     }
 
     pub fn clear(&mut self) {
-        self.logodds.iter_mut().for_each(|l| *l = 0.0);
+        self.cells
+            .iter_mut()
+            .for_each(|c| *c = CellState::default());
         self.observed.iter_mut().for_each(|o| *o = false);
-        self.touched.iter_mut().for_each(|t| *t = 0);
         self.scan_id = 0;
         self.n_observed = 0;
         self.n_observed_plan = 0;
@@ -86,46 +94,60 @@ impl MapBuilder {
     pub fn begin_scan(&mut self) {
         self.scan_id = self.scan_id.wrapping_add(1);
         if self.scan_id == 0 {
-            self.touched.iter_mut().for_each(|t| *t = 0);
+            self.cells.iter_mut().for_each(|c| c.stamp = 0);
             self.scan_id = 1;
         }
     }
 
     /// Record an observation of cell (ix, iy): `occupied` or free. `plan_free` is the clean
     /// map's free mask, for the coverage counter. Out-of-grid cells are ignored.
-    #[inline]
+    #[inline(always)]
     pub fn observe(&mut self, ix: i64, iy: i64, occupied: bool, plan_free: &[bool]) {
         if ix < 0 || iy < 0 || ix as usize >= self.meta.width || iy as usize >= self.meta.height {
             return;
         }
         let i = iy as usize * self.meta.width + ix as usize;
-        match self.mode {
+        let c = &mut self.cells[i];
+        let (old, old_stamp) = (c.l, c.stamp);
+        let new = match self.mode {
             MapUpdate::LogOdds => {
-                if self.touched[i] == self.scan_id {
+                if old_stamp == self.scan_id {
                     return;
                 }
-                self.touched[i] = self.scan_id;
+                c.stamp = self.scan_id;
                 let d = if occupied { self.l_hit } else { self.l_miss };
-                self.logodds[i] = (self.logodds[i] + d).clamp(self.l_min, self.l_max);
+                (old + d).clamp(self.l_min, self.l_max)
             }
             MapUpdate::Overwrite => {
-                self.logodds[i] = if occupied { OVERWRITE_L } else { -OVERWRITE_L };
+                c.stamp = self.scan_id;
+                if occupied { OVERWRITE_L } else { -OVERWRITE_L }
             }
-        }
-        let l = self.logodds[i] as f64;
-        self.grid.data_mut()[i] = if l > self.l_occupied {
-            Cell::Occupied
-        } else if l < self.l_free {
-            Cell::Free
-        } else {
-            Cell::Unknown
         };
-        if !self.observed[i] {
+        c.l = new;
+        let seen = old_stamp != 0 || self.observed[i];
+        let class = self.classify(new);
+        if !seen || class != self.classify(old) {
+            self.grid.data_mut()[i] = class;
+        }
+        if !seen {
             self.observed[i] = true;
             self.n_observed += 1;
             if plan_free[i] {
                 self.n_observed_plan += 1;
             }
+        }
+    }
+
+    /// The trinary class of log-odds `l` (thresholds compared as log-odds).
+    #[inline(always)]
+    fn classify(&self, l: f32) -> Cell {
+        let l = l as f64;
+        if l > self.l_occupied {
+            Cell::Occupied
+        } else if l < self.l_free {
+            Cell::Free
+        } else {
+            Cell::Unknown
         }
     }
 
@@ -198,12 +220,12 @@ impl MapBuilder {
     /// Occupancy probabilities (NaN where never observed).
     pub fn probabilities(&self) -> ogm::ProbGrid {
         let data = self
-            .logodds
+            .cells
             .iter()
             .zip(&self.observed)
-            .map(|(&l, &o)| {
+            .map(|(c, &o)| {
                 if o {
-                    sigmoid(l as f64) as f32
+                    sigmoid(c.l as f64) as f32
                 } else {
                     f32::NAN
                 }
