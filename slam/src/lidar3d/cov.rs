@@ -231,14 +231,20 @@ pub fn plane_regularise(c: &Matrix3<f64>) -> Matrix3<f64> {
     Matrix3::identity() - (1.0 - PLANE_EPS) * n * n.transpose()
 }
 
-/// Unit eigenvector of the smallest eigenvalue of a symmetric 3×3 matrix: closed-form eigenvalue
-/// (trigonometric solution of the characteristic cubic), eigenvector from the largest cross
-/// product of rows of `C − λI`; falls back to the iterative solver when that is ill-conditioned
+/// Unit eigenvector of the smallest eigenvalue of a symmetric positive semi-definite 3×3 matrix
+/// (a sample covariance): the eigenvalue by Newton's method on the characteristic cubic (or its
+/// trigonometric solution where Newton is slow), the eigenvector from the largest cross product
+/// of rows of `C − λI`; falls back to the iterative solver when that is ill-conditioned
 /// (repeated smallest eigenvalue, e.g. collinear neighbours).
 pub fn smallest_eigenvector(c: &Matrix3<f64>) -> Vector3<f64> {
     let scale = c.abs().max();
     if scale > 0.0 && scale.is_finite() {
         let a = c / scale;
+        if let Some(lambda) = smallest_root_newton(&a)
+            && let Some(n) = null_vector(&(a - Matrix3::identity() * lambda))
+        {
+            return n;
+        }
         let q = a.trace() / 3.0;
         let p1 = a.m12 * a.m12 + a.m13 * a.m13 + a.m23 * a.m23;
         let p2 = (a.m11 - q).powi(2) + (a.m22 - q).powi(2) + (a.m33 - q).powi(2) + 2.0 * p1;
@@ -249,22 +255,8 @@ pub fn smallest_eigenvector(c: &Matrix3<f64>) -> Vector3<f64> {
             let phi = r.acos() / 3.0;
             // Eigenvalues q + 2p cos(phi + 2πk/3); the smallest is k = 1.
             let lambda = q + 2.0 * p * (phi + 2.0 * std::f64::consts::FRAC_PI_3).cos();
-            let m = a - Matrix3::identity() * lambda;
-            let (r0, r1, r2) = (
-                m.row(0).transpose(),
-                m.row(1).transpose(),
-                m.row(2).transpose(),
-            );
-            let cands = [r0.cross(&r1), r0.cross(&r2), r1.cross(&r2)];
-            let mut best = cands[0];
-            for v in &cands[1..] {
-                if v.norm_squared() > best.norm_squared() {
-                    best = *v;
-                }
-            }
-            // Well separated from the middle eigenvalue: the cross product is reliable.
-            if best.norm_squared() > 1e-10 {
-                return best.normalize();
+            if let Some(n) = null_vector(&(a - Matrix3::identity() * lambda)) {
+                return n;
             }
         }
     }
@@ -276,6 +268,51 @@ pub fn smallest_eigenvector(c: &Matrix3<f64>) -> Vector3<f64> {
         }
     }
     eig.eigenvectors.column(k).into_owned()
+}
+
+/// The smallest root of `det(A − λI)` for a symmetric PSD `A` scaled to entries ≤ 1, by Newton's
+/// method from 0: left of its smallest root the cubic `λ³ − tλ² + mλ − d` is increasing and
+/// concave, so the iterates climb monotonically and, for a plane-like neighbourhood (smallest
+/// eigenvalue well below the others), converge in 3–5 steps, several times cheaper than the
+/// `acos`/`cos` of the closed form. `None` when it is slow (nearly repeated smallest root).
+fn smallest_root_newton(a: &Matrix3<f64>) -> Option<f64> {
+    let t = a.trace();
+    let m = a.m11 * a.m22 - a.m12 * a.m12 + a.m11 * a.m33 - a.m13 * a.m13 + a.m22 * a.m33
+        - a.m23 * a.m23;
+    let d = a.determinant();
+    let mut l = 0.0f64;
+    for _ in 0..12 {
+        let f = ((l - t) * l + m) * l - d;
+        let fp = (3.0 * l - 2.0 * t) * l + m;
+        if fp <= 0.0 {
+            return None;
+        }
+        let step = f / fp;
+        l -= step;
+        if step.abs() <= 1e-14 {
+            return Some(l);
+        }
+    }
+    None
+}
+
+/// Unit vector spanning the null space of a rank-2 symmetric `m` (the largest cross product of
+/// its rows); `None` when no cross product is clearly non-zero (rank < 2: repeated eigenvalue).
+fn null_vector(m: &Matrix3<f64>) -> Option<Vector3<f64>> {
+    let (r0, r1, r2) = (
+        m.row(0).transpose(),
+        m.row(1).transpose(),
+        m.row(2).transpose(),
+    );
+    let cands = [r0.cross(&r1), r0.cross(&r2), r1.cross(&r2)];
+    let mut best = cands[0];
+    for v in &cands[1..] {
+        if v.norm_squared() > best.norm_squared() {
+            best = *v;
+        }
+    }
+    // Well separated from the middle eigenvalue: the cross product is reliable.
+    (best.norm_squared() > 1e-10).then(|| best.normalize())
 }
 
 #[cfg(test)]
@@ -328,6 +365,15 @@ mod tests {
                 .unwrap();
             let m = eig.eigenvectors.column(k);
             assert!((n.dot(&m).abs() - 1.0).abs() < 1e-6, "case {i}: {n} vs {m}");
+            // Separated smallest eigenvalues (generic and flat) take the Newton path.
+            if i % 3 != 2 {
+                let scale = c.abs().max();
+                let l = smallest_root_newton(&(c / scale)).expect("Newton converges");
+                assert!(
+                    (l * scale - eig.eigenvalues[k]).abs() < 1e-12,
+                    "case {i}: {l}"
+                );
+            }
         }
         // Collinear neighbours: repeated zero eigenvalue, any unit normal ⟂ the line is valid.
         let line = Vector3::new(1.0, 2.0, 2.0) / 3.0;
