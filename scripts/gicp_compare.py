@@ -9,7 +9,8 @@ kiss-icp (PyPI), on the real data in ../shared/data/real/lidar3d/.
    on ONE thread, median of 15 runs, against our GICP with the same settings on one thread.
 2. The 4 KITTI frames: kiss-icp (default config, no deskew) frame-to-frame motion against our
    DLO odometry and plain scan-to-scan GICP.
-3. Per-scan DLO odometry time on full-resolution synthetic VLP-16 sweeps (Rust only).
+3. Per-scan DLO odometry time on full-resolution synthetic VLP-16 sweeps (Rust only): the
+   12 × 10 m flat (~2,300 points per scan) and the 48 × 36 m hall (~7,500, the issue's size).
 
 The peers are installed into a private virtual environment (default /tmp/ganslam-gicp-venv);
 the product never depends on them. Timings are wall-clock on this machine; both sides run in
@@ -138,9 +139,18 @@ def main():
         print(f"{i}->{i + 1} kiss-icp {np.round(kr, 4).tolist()}  dlo {np.round(dr, 4).tolist()} (|Δ| {dd * 100:.2f} cm)"
               f"  s2s {np.round(sr, 4).tolist()} (|Δ| {ds * 100:.2f} cm)")
     print(f"kiss-icp ms/frame {np.round(peers['kiss_icp']['ms'], 1).tolist()}, ganslam DLO ms/frame (1 thread) {k['dlo_ms']}")
-    v = rust["vlp16_odometry"]
     print("\n== synthetic VLP-16 DLO odometry (one thread) ==")
-    print(json.dumps(v))
+    stages = ["filters", "covariances", "S2S", "submap", "S2M", "keyframes"]
+    for name in ["vlp16_odometry", "vlp16_odometry_large"]:
+        v = rust.get(name)
+        if v is None:
+            print(f"{name}: missing from the Rust output")
+            continue
+        split = ", ".join(f"{s} {t:.2f}" for s, t in zip(stages, v["stage_ms_mean"]))
+        print(f"{name}: {v['filtered_points_median']:.0f} pts, median {v['cpu_ms_median']:.2f} CPU ms/scan "
+              f"({v['ms_median']:.2f} wall), ATE {v['ate_m'] * 100:.2f} cm, {v['keyframes']} keyframes; "
+              f"stage wall ms: {split}")
+        print(json.dumps(v))
     if a.json:
         Path(a.json).write_text(json.dumps({"rust": rust, "peers": peers}, indent=1))
 
