@@ -80,6 +80,19 @@ fn main() {
         let (ih, iw) = (idx(h), idx(w));
         x.select(3, iw).select(2, ih)
     };
+    let cat_reflect = |x: Tensor<4>, p: usize| {
+        let side = |x: Tensor<4>, d: usize| {
+            let n = x.dims()[d];
+            let (a, b) = (x.clone().narrow(d, 1, p), x.clone().narrow(d, n - 1 - p, p));
+            let (a, b) = if p > 1 {
+                (a.flip([d]), b.flip([d]))
+            } else {
+                (a, b)
+            };
+            Tensor::cat(vec![a, x, b], d)
+        };
+        side(side(x, 3), 2)
+    };
     for s in [[2, 16, 96, 96], [2, 32, 96, 96], [2, 64, 24, 24]] {
         time(
             "reflect1",
@@ -88,7 +101,14 @@ fn main() {
             &dev,
         );
         time("sel_reflect1", s, &|x| sel_reflect(x, 1), &dev);
+        time("cat_reflect1", s, &|x| cat_reflect(x, 1), &dev);
     }
+    time(
+        "cat_reflect3",
+        [2, 16, 96, 96],
+        &|x| cat_reflect(x, 3),
+        &dev,
+    );
     time(
         "sel_reflect3",
         [2, 16, 96, 96],

@@ -150,8 +150,27 @@ fn inorm(c: usize, dev: &Device) -> InstanceNorm {
     InstanceNormConfig::new(c).with_affine(false).init(dev)
 }
 
-fn reflect(x: Tensor<4>, p: usize) -> Tensor<4> {
-    x.pad([(p, p), (p, p)], PadMode::Reflect)
+/// Reflect padding by `p` on both spatial axes: `x.pad(.., PadMode::Reflect)`'s values exactly
+/// (test `reflect_pad_is_burns_reflect_pad`), built as one concatenation per axis. Burn's pad
+/// writes each border into a zero tensor with slice-assigns, whose backward is several
+/// full-size copies; this is ≈ 2× faster forward + backward on Flex (`examples/ops_probe.rs`:
+/// 16 → 8 ms at 2×32×96²).
+pub fn reflect(x: Tensor<4>, p: usize) -> Tensor<4> {
+    let axis = |x: Tensor<4>, d: usize| {
+        let n = x.dims()[d];
+        let (a, b) = (x.clone().narrow(d, 1, p), x.clone().narrow(d, n - 1 - p, p));
+        // A 1-wide border needs no flip.
+        let (a, b) = if p > 1 {
+            (a.flip([d]), b.flip([d]))
+        } else {
+            (a, b)
+        };
+        Tensor::cat(vec![a, x, b], d)
+    };
+    if p == 0 {
+        return x;
+    }
+    axis(axis(x, 3), 2)
 }
 
 /// CUT `Downsample(filt_size=3)`: reflect-pad 1, depthwise [1,2,1]⊗[1,2,1]/16 blur, stride 2.

@@ -112,3 +112,26 @@ fn qs_attention_matches_qs_select() {
     let d = max_rel_diff(a, b);
     assert!(d < 1e-4, "feature gradients differ by {d:e}");
 }
+
+#[test]
+fn reflect_pad_is_burns_reflect_pad() {
+    use burn::tensor::ops::PadMode;
+    use gan::nets::reflect;
+    let dev = Device::flex().autodiff();
+    dev.seed(4);
+    for p in [1usize, 3] {
+        let x = Tensor::<4>::random([2, 3, 9, 7], Distribution::Uniform(-1.0, 1.0), &dev)
+            .require_grad();
+        let a = reflect(x.clone(), p);
+        let b = x.clone().pad([(p, p), (p, p)], PadMode::Reflect);
+        assert_eq!(a.dims(), [2, 3, 9 + 2 * p, 7 + 2 * p]);
+        let va: Vec<f32> = a.clone().into_data().try_into_vec_as().unwrap();
+        let vb: Vec<f32> = b.clone().into_data().try_into_vec_as().unwrap();
+        assert_eq!(va, vb, "values, pad {p}");
+        let w = Tensor::<4>::random(a.dims(), Distribution::Uniform(-1.0, 1.0), &dev);
+        let ga = x.grad(&(a * w.clone()).sum().backward()).unwrap();
+        let gb = x.grad(&(b * w).sum().backward()).unwrap();
+        let d = max_rel_diff(ga, gb);
+        assert!(d < 1e-6, "gradients differ by {d:e}, pad {p}");
+    }
+}
