@@ -5,7 +5,7 @@ selection on the last two NCE layers, identity NCE, LSGAN, Adam 2e-4 (0.5, 0.999
 the same per-iteration schedule as gan::Trainer::step, on uniform random inputs.
 
     pip install torch          # plain PyPI wheel (no --index-url is reachable here)
-    python3 scripts/torch_cut_bench.py configs/gan/cpu-small.json configs/gan/paper-256.json
+    python3 scripts/torch_cut_bench.py [--iters 10] [--warmup 3] [--threads 2] configs/gan/cpu-small.json
 
 Prints one JSON line per measurement, with the same keys as the Rust bench.
 """
@@ -193,7 +193,16 @@ def bench(path, iters=10, warmup=3):
 
 
 if __name__ == "__main__":
+    # Same flags as the Rust bench: [--iters N] [--warmup W] [--threads T] CONFIG.json...
+    args, opts = [], {"--iters": 10, "--warmup": 3, "--threads": 2}
+    it = iter(sys.argv[1:])
+    for a in it:
+        if a in opts:
+            opts[a] = int(next(it))
+        else:
+            args.append(a)
     torch.manual_seed(0)
-    torch.set_num_threads(2)  # the Rust bench's rayon pool on the 2-core box
-    for p in sys.argv[1:] or ["configs/gan/cpu-small.json"]:
-        bench(p)
+    # 2 = the Rust bench's rayon pool on the 2-core box; RAYON_NUM_THREADS=1 there is --threads 1.
+    torch.set_num_threads(opts["--threads"])
+    for p in args or ["configs/gan/cpu-small.json"]:
+        bench(p, iters=opts["--iters"], warmup=opts["--warmup"])
