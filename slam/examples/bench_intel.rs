@@ -16,6 +16,17 @@ fn thread_cpu_seconds() -> Option<f64> {
     Some(ns * 1e-9)
 }
 
+/// On-CPU time of the whole process (s, all threads: the loop-closure search runs on rayon's
+/// pool) from `/proc/self/stat` utime + stime, in clock ticks of 10 ms.
+fn process_cpu_seconds() -> Option<f64> {
+    let s = std::fs::read_to_string("/proc/self/stat").ok()?;
+    // Fields after the parenthesised command name; utime and stime are fields 14 and 15.
+    let rest = s.get(s.rfind(')')? + 2..)?;
+    let f: Vec<&str> = rest.split_whitespace().collect();
+    let ticks: f64 = f.get(11)?.parse::<f64>().ok()? + f.get(12)?.parse::<f64>().ok()?;
+    Some(ticks / 100.0)
+}
+
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let args: Vec<String> = std::env::args().collect();
     let root = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("..");
@@ -42,13 +53,22 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let duration = scans.last().map(|s| s.timestamp).unwrap_or(0.0) - scans[0].timestamp;
     let t0 = Instant::now();
     let c0 = thread_cpu_seconds();
+    let p0 = process_cpu_seconds();
+    let final_iterations = cfg.final_optimization_iterations;
     let mut mapper = Mapper2d::new(cfg);
     for s in &scans {
         mapper.insert(s, s.odom);
     }
-    let stats = mapper.finish();
+    // What `finish` does, in two timed steps: the final optimisation, the global refinement.
+    mapper.optimize(final_iterations);
+    let c1 = thread_cpu_seconds();
+    mapper.refine_globally();
+    let stats = mapper.stats();
     let secs = t0.elapsed().as_secs_f64();
-    let cpu = c0.and_then(|a| thread_cpu_seconds().map(|b| b - a));
+    let c2 = thread_cpu_seconds();
+    let process_cpu = p0.zip(process_cpu_seconds()).map(|(a, b)| b - a);
+    let cpu = c0.zip(c2).map(|(a, b)| b - a);
+    let refine_cpu = c1.zip(c2).map(|(a, b)| b - a);
     let traj = mapper.trajectory();
     let r = relations_error(&rels, &traj, INTEL_GFS_TO_UNIX, 0.006)?;
     let odom = Trajectory::new(scans.iter().map(|s| (s.timestamp, s.odom)).collect());
@@ -103,10 +123,17 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         "| speed | {secs:.2} s wall for {duration:.0} s of log = {:.0}× real time (1 thread) | Cartographer 15× |",
         duration / secs
     );
-    if let Some(cpu) = cpu {
+    if let (Some(cpu), Some(r)) = (cpu, refine_cpu) {
         println!(
-            "| speed, thread CPU time | {cpu:.2} s = {:.0}× real time | |",
+            "| speed, main-thread CPU time | {cpu:.2} s = {:.0}× real time (global refinement {r:.2} s) | |",
             duration / cpu
+        );
+    }
+    if let Some(p) = process_cpu {
+        println!(
+            "| speed, process CPU time (all {} threads) | {p:.2} s = {:.0}× real time per core-second | |",
+            rayon::current_num_threads(),
+            duration / p
         );
     }
     Ok(())

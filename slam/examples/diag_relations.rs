@@ -28,11 +28,40 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         s.odom = o;
     }
     let mut mapper = Mapper2d::new(cfg);
-    for s in &scans {
-        mapper.insert(s, s.odom);
+    let mut node_truth = Vec::new();
+    for (s, t) in scans.iter().zip(&truth) {
+        if mapper.insert(s, s.odom).is_some() {
+            node_truth.push(*t);
+        }
     }
     mapper.finish();
     let traj = mapper.trajectory();
+    // Consecutive nodes: error of the final (global) increment against the corrected one.
+    let nodes = mapper.nodes();
+    let mut inc: Vec<(f64, f64, usize)> = (1..nodes.len())
+        .map(|k| {
+            let est = nodes[k - 1].global.inverse().compose(&nodes[k].global);
+            let tru = node_truth[k - 1].inverse().compose(&node_truth[k]);
+            let e = est.compose(&tru.inverse());
+            (e.x.hypot(e.y), e.yaw.abs().to_degrees(), k)
+        })
+        .collect();
+    inc.sort_by(|a, b| b.0.total_cmp(&a.0));
+    let q = |f: f64| inc[((inc.len() - 1) as f64 * (1.0 - f)) as usize].0;
+    println!(
+        "consecutive increments vs corrected: median {:.4} m, p90 {:.4}, p99 {:.4}, max {:.4}",
+        q(0.5),
+        q(0.9),
+        q(0.99),
+        inc[0].0
+    );
+    for (t, r, k) in inc.iter().take(8) {
+        println!("  node {k}: {t:.3} m {r:.2}°");
+    }
+    inc.sort_by(|a, b| b.1.total_cmp(&a.1));
+    for (t, r, k) in inc.iter().take(5) {
+        println!("  node {k}: {t:.3} m {r:.2}° (by rotation)");
+    }
     let gfs = Trajectory::new(
         scans
             .iter()

@@ -12,11 +12,13 @@
 //! `sigma`, and mapped to `L / (L + saturation)` in [0, 1). Because the field is linear in the
 //! hits, a scan's own contribution is removed exactly (up to the cell quantisation) before it
 //! is matched, so a scan is never pulled towards where it already is.
+// 3×3 matrix code reads best with explicit indices.
+#![allow(clippy::needless_range_loop)]
 use ogm::{GridMeta, Pose2, wrap_angle};
 use serde::{Deserialize, Serialize};
 
-use crate::matcher::{RefineParams, refine, score};
-use crate::posegraph::{Edge, PoseGraph, diagonal_information};
+use crate::matcher::{CorrelativeParams, RefineParams, correlative_match, refine, score};
+use crate::posegraph::{Edge, Mat3, PoseGraph, diagonal_information};
 use crate::submap::{ProbabilityView, meta_covering};
 
 /// Settings of the global refinement (`global_refinement` in the mapper config).
@@ -42,10 +44,26 @@ pub struct GlobalRefinement {
     /// Weights of the absolute measurement from each match.
     pub match_translation_weight: f64,
     pub match_rotation_weight: f64,
+    /// When > 0, the information of each match is this times Σ jᵀj over its points (j: the
+    /// gradient of the field value by (x, y, θ)) instead of the fixed weights above, so a
+    /// scan in a corridor constrains only across it.
+    pub match_information_scale: f64,
+    /// Weights of the odometry increment between consecutive scans (0 = not used); Huber
+    /// with `odometry_huber` on the whitened error.
+    pub odometry_translation_weight: f64,
+    pub odometry_rotation_weight: f64,
+    pub odometry_huber: f64,
     /// Weights keeping consecutive scans at their current relative pose (spreads the
     /// corrections along the trajectory, and holds scans without a good match).
     pub smooth_translation_weight: f64,
     pub smooth_rotation_weight: f64,
+    /// In the first round, a scan whose match scores below this fraction of the round's
+    /// median score is searched again with `rescue` (a wide correlative window): local SLAM
+    /// leaves a few scans tens of degrees off, beyond the reach of Gauss–Newton. 0 disables.
+    pub rescue_below: f64,
+    pub rescue: CorrelativeParams,
+    /// The re-searched pose replaces the refined one only when it scores this much more.
+    pub rescue_min_gain: f64,
     /// Points farther than this from the sensor are not matched (metres): far returns are
     /// the most affected by heading error and by the beam's footprint.
     pub max_range: f64,
@@ -56,20 +74,33 @@ impl Default for GlobalRefinement {
         GlobalRefinement {
             rounds: 0,
             sigma_start: 0.15,
-            sigma_end: 0.05,
+            sigma_end: 0.035,
             resolution: 0.025,
-            saturation: 1.0,
+            saturation: 2.0,
             refine: RefineParams {
                 occupied_space_weight: 1.0,
                 translation_weight: 1.0,
                 rotation_weight: 1.0,
                 max_iterations: 20,
             },
-            min_score: 0.2,
+            min_score: 0.1,
             match_translation_weight: 100.0,
             match_rotation_weight: 300.0,
-            smooth_translation_weight: 30.0,
-            smooth_rotation_weight: 100.0,
+            match_information_scale: 0.0,
+            odometry_translation_weight: 10.0,
+            odometry_rotation_weight: 30.0,
+            odometry_huber: 3.0,
+            smooth_translation_weight: 5.0,
+            smooth_rotation_weight: 15.0,
+            rescue_below: 0.6,
+            rescue: CorrelativeParams {
+                linear_search_window: 0.5,
+                angular_search_window: 35f64.to_radians(),
+                translation_delta_cost_weight: 0.0,
+                rotation_delta_cost_weight: 0.0,
+                max_step_range: 15.0,
+            },
+            rescue_min_gain: 1.2,
             max_range: 30.0,
         }
     }
@@ -90,7 +121,7 @@ impl GlobalRefinement {
                 "resolution <= sigma_end <= sigma_start",
             );
         }
-        if !(self.saturation > 0.0) {
+        if self.saturation.is_nan() || self.saturation <= 0.0 {
             return bad("saturation", "a positive hit mass");
         }
         if !(self.match_translation_weight > 0.0 && self.match_rotation_weight > 0.0) {
@@ -118,8 +149,30 @@ pub struct RefinementStats {
     pub rounds: usize,
     /// Matches of the last round that passed `min_score`.
     pub matched: usize,
+    /// Scans whose wide re-search was taken (first round).
+    pub rescued: usize,
     /// Mean pose change of the last round (metres).
     pub last_mean_shift: f64,
+}
+
+/// Σ jᵀj over the points at `pose`, j = ∂(field value)/∂(x, y, θ) in world units.
+fn gradient_information(view: &ProbabilityView, points: &[(f64, f64)], pose: &Pose2) -> Mat3 {
+    let m = &view.meta;
+    let inv = 1.0 / m.resolution;
+    let (s, c) = pose.yaw.sin_cos();
+    let mut h = [[0.0; 3]; 3];
+    for &(px, py) in points {
+        let (wx, wy) = pose.transform(px, py);
+        let (_, gx, gy) = view.interpolate((wx - m.origin.x) * inv, (wy - m.origin.y) * inv, 0.0);
+        let (dx, dy) = (gx * inv, gy * inv);
+        let j = [dx, dy, dx * (-s * px - c * py) + dy * (c * px - s * py)];
+        for a in 0..3 {
+            for b in 0..3 {
+                h[a][b] += j[a] * j[b];
+            }
+        }
+    }
+    h
 }
 
 /// The blurred hit field and the view matching reads.
@@ -240,6 +293,7 @@ impl Field {
 pub fn refine_poses(
     points: &[&[(f64, f64)]],
     poses: &mut [Pose2],
+    odometry: Option<&[Pose2]>,
     params: &GlobalRefinement,
 ) -> RefinementStats {
     let mut stats = RefinementStats::default();
@@ -298,23 +352,67 @@ pub fn refine_poses(
         let all: Vec<(i64, i64)> = cells.iter().flatten().copied().collect();
         let mut field = Field::build(meta, sigma, params.saturation, &all);
         let rp = params.refine;
-        let mut found = Vec::with_capacity(n);
+        let unary = diagonal_information(
+            params.match_translation_weight,
+            params.match_rotation_weight,
+        );
+        let mut found: Vec<(Pose2, f64)> = Vec::with_capacity(n);
         for k in 0..n {
             field.stamp(&cells[k], -1.0);
             let z = refine(&field.view, &scans[k], &poses[k], &poses[k], &rp, 0.0);
-            let s = score(&field.view, &scans[k], &z, 0.0);
+            found.push((z, score(&field.view, &scans[k], &z, 0.0)));
             field.stamp(&cells[k], 1.0);
-            found.push((s >= params.min_score).then_some(z));
         }
+        if round == 0 && params.rescue_below > 0.0 {
+            let mut sorted: Vec<f64> = found.iter().map(|f| f.1).collect();
+            sorted.sort_by(f64::total_cmp);
+            let weak = params.rescue_below * sorted[sorted.len() / 2];
+            for k in 0..n {
+                if found[k].1 >= weak {
+                    continue;
+                }
+                field.stamp(&cells[k], -1.0);
+                if let Some((c, _)) =
+                    correlative_match(&field.view, &scans[k], &poses[k], &params.rescue, 0.0)
+                {
+                    let z = refine(&field.view, &scans[k], &c, &c, &rp, 0.0);
+                    let s = score(&field.view, &scans[k], &z, 0.0);
+                    if s > params.rescue_min_gain * found[k].1 {
+                        found[k] = (z, s);
+                        stats.rescued += 1;
+                    }
+                }
+                field.stamp(&cells[k], 1.0);
+            }
+        }
+        let found: Vec<Option<(Pose2, Mat3)>> = found
+            .into_iter()
+            .enumerate()
+            .map(|(k, (z, s))| {
+                if s < params.min_score {
+                    return None;
+                }
+                if params.match_information_scale <= 0.0 {
+                    return Some((z, unary));
+                }
+                field.stamp(&cells[k], -1.0);
+                let mut h = gradient_information(&field.view, &scans[k], &z);
+                field.stamp(&cells[k], 1.0);
+                for (r, row) in h.iter_mut().enumerate() {
+                    for v in row.iter_mut() {
+                        *v *= params.match_information_scale;
+                    }
+                    // A floor so that no direction is entirely free.
+                    row[r] += 1.0;
+                }
+                Some((z, h))
+            })
+            .collect();
         let mut g = PoseGraph::default();
         for p in poses.iter() {
             g.add_node(*p, false);
         }
         let anchor = g.add_node(Pose2::default(), true);
-        let unary = diagonal_information(
-            params.match_translation_weight,
-            params.match_rotation_weight,
-        );
         let smooth = diagonal_information(
             params.smooth_translation_weight,
             params.smooth_rotation_weight,
@@ -322,13 +420,13 @@ pub fn refine_poses(
         let mut matched = 0;
         for (k, z) in found.iter().enumerate() {
             match z {
-                Some(z) => {
+                Some((z, info)) => {
                     matched += 1;
                     g.add_edge(Edge {
                         i: anchor,
                         j: k,
                         measurement: *z,
-                        information: unary,
+                        information: *info,
                         huber: None,
                     });
                 }
@@ -351,6 +449,23 @@ pub fn refine_poses(
                     measurement: poses[k - 1].inverse().compose(&poses[k]),
                     information: smooth,
                     huber: None,
+                });
+            }
+        }
+        if let Some(odom) = odometry.filter(|o| o.len() >= n)
+            && (params.odometry_translation_weight > 0.0 || params.odometry_rotation_weight > 0.0)
+        {
+            let info = diagonal_information(
+                params.odometry_translation_weight,
+                params.odometry_rotation_weight,
+            );
+            for k in 1..n {
+                g.add_edge(Edge {
+                    i: k - 1,
+                    j: k,
+                    measurement: odom[k - 1].inverse().compose(&odom[k]),
+                    information: info,
+                    huber: Some(params.odometry_huber),
                 });
             }
         }
@@ -420,7 +535,7 @@ mod tests {
             rounds: 3,
             ..GlobalRefinement::default()
         };
-        let stats = refine_poses(&refs, &mut poses, &params);
+        let stats = refine_poses(&refs, &mut poses, None, &params);
         let after = err(&poses);
         eprintln!("before {before:?} after {after:?} {stats:?}");
         assert_eq!(stats.rounds, 3);

@@ -464,15 +464,39 @@ impl Mapper2d {
                 .filter(|(s, e)| e.grids.is_some() && !self.nodes[id].submaps.contains(s))
                 .map(|(s, _)| s)
                 .collect();
+            // Pick the pairs first (distance gate and the seeded sampling, in a fixed order),
+            // then search them in parallel: the constraints are the same as sequentially.
+            let ratio = cfg.loop_closure.sampling_ratio;
+            let mut pairs = Vec::new();
             for s in candidates {
-                self.try_loop(id, s, cfg.loop_closure.sampling_ratio);
+                if let Some(guess) = self.loop_candidate(id, s, ratio) {
+                    pairs.push((id, s, guess));
+                }
             }
             if let Some(s) = finished {
                 for n in 0..id {
-                    if !self.nodes[n].submaps.contains(&s) {
-                        self.try_loop(n, s, cfg.loop_closure.sampling_ratio);
+                    if !self.nodes[n].submaps.contains(&s)
+                        && let Some(guess) = self.loop_candidate(n, s, ratio)
+                    {
+                        pairs.push((n, s, guess));
                     }
                 }
+            }
+            let found: Vec<Option<(usize, usize, Pose2)>> = if pairs.len() > 1 {
+                use rayon::prelude::*;
+                pairs
+                    .par_iter()
+                    .map(|&(n, s, guess)| self.search_loop(n, s, &guess))
+                    .collect()
+            } else {
+                pairs
+                    .iter()
+                    .map(|&(n, s, guess)| self.search_loop(n, s, &guess))
+                    .collect()
+            };
+            for (n, s, rel) in found.into_iter().flatten() {
+                self.constraints.push((s, n, rel, true));
+                self.stats.loop_constraints += 1;
             }
         }
         if cfg.optimize_every_n_nodes > 0
@@ -490,34 +514,39 @@ impl Mapper2d {
         e.submap.finish();
     }
 
-    /// Search node `n` in finished submap `s`; adds a loop constraint on success.
-    fn try_loop(&mut self, n: usize, s: usize, ratio: f64) -> bool {
+    /// Whether node `n` is searched in finished submap `s` (distance gate, then the seeded
+    /// sampling); returns the search's guess, the node in the submap's local frame.
+    fn loop_candidate(&mut self, n: usize, s: usize, ratio: f64) -> Option<Pose2> {
         let lc = self.cfg.loop_closure;
         let entry = &self.submaps[s];
         let node = &self.nodes[n];
         let dist = (entry.global.x - node.global.x).hypot(entry.global.y - node.global.y);
         if dist > lc.max_constraint_distance {
-            return false;
+            return None;
         }
         if ratio < 1.0 && self.rng.random::<f64>() >= ratio {
-            return false;
+            return None;
         }
-        let Some(grids) = &entry.grids else {
-            return false;
-        };
+        entry.grids.as_ref()?;
         self.stats.loop_searches += 1;
         // The node in the submap's local frame, from the current global estimates.
-        let guess = entry
-            .submap
-            .local_pose
-            .compose(&entry.global.inverse().compose(&node.global));
-        let Some((found, _)) = match_bnb(grids, &node.matching, &guess, &lc.search, lc.min_score)
-        else {
-            return false;
-        };
-        let Some(view) = self.submaps[s].submap.cached_view() else {
-            return false;
-        };
+        Some(
+            entry
+                .submap
+                .local_pose
+                .compose(&entry.global.inverse().compose(&node.global)),
+        )
+    }
+
+    /// Branch and bound plus refinement of node `n` in finished submap `s`; returns
+    /// `(n, s, submap_from_node)` when the match is accepted.
+    fn search_loop(&self, n: usize, s: usize, guess: &Pose2) -> Option<(usize, usize, Pose2)> {
+        let lc = &self.cfg.loop_closure;
+        let entry = &self.submaps[s];
+        let node = &self.nodes[n];
+        let grids = entry.grids.as_ref()?;
+        let (found, _) = match_bnb(grids, &node.matching, guess, &lc.search, lc.min_score)?;
+        let view = entry.submap.cached_view()?;
         let refined = refine(
             view,
             &node.matching,
@@ -526,14 +555,7 @@ impl Mapper2d {
             &lc.refine,
             self.cfg.min_probability as f32,
         );
-        let rel = self.submaps[s]
-            .submap
-            .local_pose
-            .inverse()
-            .compose(&refined);
-        self.constraints.push((s, n, rel, true));
-        self.stats.loop_constraints += 1;
-        true
+        Some((n, s, entry.submap.local_pose.inverse().compose(&refined)))
     }
 
     /// Optimise the pose graph and update every node and submap pose.
@@ -608,7 +630,8 @@ impl Mapper2d {
         let before: Vec<Pose2> = self.nodes.iter().map(|n| n.global).collect();
         let mut poses = before.clone();
         let points: Vec<&[(f64, f64)]> = self.nodes.iter().map(|n| n.matching.as_slice()).collect();
-        self.stats.refinement = refine_poses(&points, &mut poses, &params);
+        let odom: Vec<Pose2> = self.nodes.iter().map(|n| n.odom).collect();
+        self.stats.refinement = refine_poses(&points, &mut poses, Some(&odom), &params);
         for (n, p) in self.nodes.iter_mut().zip(&poses) {
             n.global = *p;
         }
@@ -738,6 +761,10 @@ mod tests {
     }
 
     fn run(loop_closure: bool) -> f64 {
+        run_refined(loop_closure, 0)
+    }
+
+    fn run_refined(loop_closure: bool, refinement_rounds: usize) -> f64 {
         let walls = ring();
         let truth = ring_path();
         // Injected drift: every step's odometry turns 0.15° too far and overshoots 1 %.
@@ -762,6 +789,7 @@ mod tests {
         cfg.loop_closure.search.linear_search_window = 3.0;
         cfg.loop_closure.search.angular_search_window = 25f64.to_radians();
         cfg.loop_closure.min_score = 0.65;
+        cfg.global_refinement.rounds = refinement_rounds;
         let mut m = Mapper2d::new(cfg);
         for (k, (t, o)) in truth.iter().zip(&odom).enumerate() {
             let s = scan_at(&walls, t, k as f64);
@@ -832,6 +860,14 @@ mod tests {
             closed < 0.15 && closed < 0.25 * drifted,
             "ATE {closed} vs {drifted} without loop closure"
         );
+    }
+
+    #[test]
+    fn global_refinement_reduces_the_error_left_by_loop_closure() {
+        let closed = run_refined(true, 0);
+        let refined = run_refined(true, 3);
+        eprintln!("ATE after loop closure {closed}, after the global refinement {refined}");
+        assert!(refined < 0.8 * closed, "ATE {refined} vs {closed}");
     }
 
     #[test]
