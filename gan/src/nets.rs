@@ -51,10 +51,11 @@ pub(crate) fn conv(
 /// A stride-1 conv with zero padding `pad` as im2col and one matmul: `W[Co, Ci·k²]` times the
 /// `k²` shifted views of the padded input stacked to `[Ci·k², B·Ho·Wo]`.
 ///
-/// Same math as `Conv2d::forward` with these weights (test `gemm_conv_matches_flex_conv`), but
-/// on Flex it is several times faster for the shapes of CUT's nets, forward and above all
-/// backward: Burn's generic conv backward computes the weight gradient as a conv whose kernel is
-/// the whole output gradient, while here autodiff differentiates one matmul and k² slices.
+/// Same math as `Conv2d::forward` with these weights (test `conv_paths_match_flex_conv`). On
+/// Flex its forward is slower than Flex's own conv (the stacked slices are copies), but its
+/// backward is one matmul per operand plus the slices' scatter, where Burn's generic conv
+/// backward computes the weight gradient as a conv whose kernel is the whole output gradient;
+/// [`conv_forward`] uses it where that trade wins.
 pub fn conv2d_gemm(
     x: Tensor<4>,
     weight: Tensor<4>,
@@ -108,7 +109,8 @@ const GEMM_MAX_COLS: usize = 1 << 21;
 /// output row: CUT's 32→16 up-conv at 96² takes 130 ms forward + backward, 37 ms widened.
 /// Per shape, measured on the 2-core box (`examples/conv_probe.rs`):
 /// * no weight gradient (inference, the frozen D): Flex's conv, the fastest forward;
-/// * im2col matrix ≤ [`GEMM_MAX_COLS`] or ≤ 4 input channels: [`conv2d_gemm`];
+/// * im2col matrix ≤ [`GEMM_MAX_COLS`], or batch ≤ 4 with ≤ 16 outputs and ≤ 4 inputs:
+///   [`conv2d_gemm`];
 /// * batch ≤ 4 with 8–16 output channels: widened to [`WIDE_OUT`] zero filters (sliced off
 ///   again), which costs at most 2× the forward but leaves the small-channel path;
 /// * otherwise Flex's conv.
