@@ -81,25 +81,6 @@ impl CovCloud {
                 Lookup::Unknown => {}
             }
         }
-        self.tree_nearest_within(q, max_d2)
-    }
-
-    /// As [`nearest_within`](Self::nearest_within), with a lower bound on the distance (not
-    /// squared) from `q` to every other point, or to every point when none is within the
-    /// radius; 0 when only the tree could answer.
-    #[inline]
-    pub fn nearest_within_gap(&self, q: &Point, max_d2: f32) -> (Option<usize>, f32) {
-        if let Some(g) = &self.grid {
-            match g.nearest_within_gap(q, max_d2) {
-                (Lookup::Found(i, _), gap2) => return (Some(i as usize), gap2.sqrt()),
-                (Lookup::None, gap2) => return (None, gap2.sqrt()),
-                (Lookup::Unknown, _) => {}
-            }
-        }
-        (self.tree_nearest_within(q, max_d2), 0.0)
-    }
-
-    fn tree_nearest_within(&self, q: &Point, max_d2: f32) -> Option<usize> {
         let nn = self
             .tree
             .query(q)

@@ -61,73 +61,10 @@ pub struct GicpResult {
 const CHUNK: usize = 256;
 const NO_MATCH: u32 = u32::MAX;
 
-/// A source point's correspondence at the last linearisation, and what the search that found it
-/// knows: the query position, its answer and a lower bound (`gap`) on the distance from the query
-/// to every other target point (to every point when there was no answer).
 #[derive(Clone, Copy)]
 struct Corr {
-    /// The target point used in the normal equations, `NO_MATCH` if none.
     target: u32,
     m: Matrix3<f64>,
-    query: [f32; 3],
-    /// The search's answer (before the exact distance test), `NO_MATCH` if none within range.
-    nearest: u32,
-    gap: f32,
-}
-
-impl Corr {
-    const EMPTY: Corr = Corr {
-        target: NO_MATCH,
-        m: Matrix3::new(0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0),
-        query: [0.0; 3],
-        nearest: NO_MATCH,
-        // Never reusable before the first search.
-        gap: 0.0,
-    };
-}
-
-/// Relative and absolute slack for the f32 arithmetic of the reuse test.
-const REUSE_REL: f32 = 1e-5;
-const REUSE_ABS: f32 = 1e-6;
-
-/// Squared distance, summed as the grid sums it.
-fn dist2(a: &[f32; 3], b: &[f32; 3]) -> f32 {
-    (a[0] - b[0]) * (a[0] - b[0]) + (a[1] - b[1]) * (a[1] - b[1]) + (a[2] - b[2]) * (a[2] - b[2])
-}
-
-/// The nearest target point of `qf` within the search radius, as `target.nearest_within` would
-/// answer, but without searching when the last search still decides it: if the query moved by
-/// δ since, every other point is at least `gap − δ` away, so the old answer `j` stays the
-/// unique nearest while `|qf − b_j| < gap − δ`, and "none within r" stays true while
-/// `r < gap − δ`. After the first GICP step the pose moves by millimetres and most queries are
-/// answered this way; the answers are the same as a fresh search's.
-#[inline]
-fn nearest_reusing(
-    target: &CovCloud,
-    qf: &[f32; 3],
-    max_d2_f32: f32,
-    max_d_f32: f32,
-    c: &mut Corr,
-) -> Option<usize> {
-    if c.gap > 0.0 {
-        let moved = dist2(qf, &c.query).sqrt() * (1.0 + REUSE_REL) + REUSE_ABS;
-        let bound = c.gap - moved;
-        if c.nearest == NO_MATCH {
-            if max_d_f32 * (1.0 + REUSE_REL) + REUSE_ABS < bound {
-                return None;
-            }
-        } else if let Some(b) = target.points.get(c.nearest as usize) {
-            let d2 = dist2(qf, b);
-            if d2.sqrt() * (1.0 + REUSE_REL) + REUSE_ABS < bound {
-                return (d2 <= max_d2_f32).then_some(c.nearest as usize);
-            }
-        }
-    }
-    let (j, gap) = target.nearest_within_gap(qf, max_d2_f32);
-    c.query = *qf;
-    c.gap = gap;
-    c.nearest = j.map_or(NO_MATCH, |j| j as u32);
-    j
 }
 
 struct Lin {
@@ -193,7 +130,6 @@ fn linearize(
     let rt_ = r.transpose();
     // The f32 search radius is widened a hair; the exact f64 test below decides.
     let max_d2_f32 = (max_d2 * (1.0 + 1e-5)) as f32;
-    let max_d_f32 = max_d2_f32.sqrt();
     let parts: Vec<Blocks> = source
         .points
         .par_chunks(CHUNK)
@@ -205,7 +141,7 @@ fn linearize(
                 c.target = NO_MATCH;
                 let q = r * v64(a) + tr;
                 let qf = [q.x as f32, q.y as f32, q.z as f32];
-                let Some(j) = nearest_reusing(target, &qf, max_d2_f32, max_d_f32, c) else {
+                let Some(j) = target.nearest_within(&qf, max_d2_f32) else {
                     continue;
                 };
                 let (Some(b), Some(cb)) = (target.points.get(j), target.covs.get(j)) else {
@@ -311,7 +247,13 @@ pub fn align(
 ) -> GicpResult {
     let mut t = *target_from_source_guess;
     let max_d2 = params.max_correspondence_distance.powi(2);
-    let mut corr = vec![Corr::EMPTY; source.len()];
+    let mut corr = vec![
+        Corr {
+            target: NO_MATCH,
+            m: Matrix3::zeros(),
+        };
+        source.len()
+    ];
     let mut lambda = params.init_lambda;
     let mut converged = false;
     let mut iterations = 0;
@@ -371,57 +313,5 @@ pub fn align(
         num_inliers: last.n,
         error: cost,
         hessian: last.h,
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn reused_correspondences_equal_a_fresh_search() {
-        let mut seed = 99u64;
-        let mut rnd = || {
-            seed = seed
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            (seed >> 40) as f32 / (1u64 << 24) as f32
-        };
-        // A floor and two walls sampled every ~0.25 m, like a voxelised scan.
-        let mut pts = Vec::new();
-        for i in 0..40 {
-            for j in 0..30 {
-                let (u, v) = (i as f32 * 0.25, j as f32 * 0.25);
-                pts.push([u, v, 0.02 * rnd()]);
-                pts.push([u, 0.02 * rnd(), v * 0.4]);
-                pts.push([0.02 * rnd(), u * 0.7, v * 0.4]);
-            }
-        }
-        let target = CovCloud::new(pts, 10).expect("cloud");
-        assert!(target.grid.is_some());
-        let max_d2 = 0.5f64 * 0.5;
-        let max_d2_f32 = (max_d2 * (1.0 + 1e-5)) as f32;
-        let max_d_f32 = max_d2_f32.sqrt();
-        let (mut reused, mut asked) = (0, 0);
-        for _ in 0..2000 {
-            let mut q = [rnd() * 11.0 - 0.5, rnd() * 8.0 - 0.5, rnd() * 4.0 - 0.5];
-            let mut c = Corr::EMPTY;
-            // A GICP-like sequence of shrinking moves, the last one none at all.
-            for step in [0.0f32, 0.05, 0.005, 5e-4, 0.0] {
-                for v in &mut q {
-                    *v += step * (rnd() - 0.5);
-                }
-                let got = nearest_reusing(&target, &q, max_d2_f32, max_d_f32, &mut c);
-                assert_eq!(got, target.nearest_within(&q, max_d2_f32), "query {q:?}");
-                if step > 0.0 && step < 0.01 {
-                    asked += 1;
-                    // A search records its query; a reused answer keeps the old one.
-                    reused += (c.query != q) as usize;
-                }
-            }
-        }
-        // Most moves of ≤ 5 mm are decided without a search (queries here are anywhere in the
-        // room, not only near surfaces as in GICP).
-        assert!(reused * 10 > asked * 6, "{reused} of {asked} reused");
     }
 }

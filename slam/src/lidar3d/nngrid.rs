@@ -177,21 +177,6 @@ impl NnGrid {
         })
     }
 
-    /// The points of cell `c` (positions and original indices); empty when it has none.
-    #[inline]
-    fn cell(&self, c: [i64; 3]) -> (&[Point], &[u32]) {
-        let Some(&id) = self.cell_of_key.get(&pack(c)) else {
-            return (&[], &[]);
-        };
-        match (self.start.get(id as usize), self.start.get(id as usize + 1)) {
-            (Some(&a), Some(&b)) => (
-                &self.pts[a as usize..b as usize],
-                &self.idx[a as usize..b as usize],
-            ),
-            _ => (&[], &[]),
-        }
-    }
-
     pub fn edge(&self) -> f64 {
         self.edge
     }
@@ -233,12 +218,19 @@ impl NnGrid {
             if lb >= top.worst() {
                 continue;
             }
-            let (pts, idx) = self.cell([
+            let key = pack([
                 c[0] + dx as i64 - 1,
                 c[1] + dy as i64 - 1,
                 c[2] + dz as i64 - 1,
             ]);
-            for (p, &i) in pts.iter().zip(idx) {
+            let Some(&id) = self.cell_of_key.get(&key) else {
+                continue;
+            };
+            let (a, b) = (
+                self.start[id as usize] as usize,
+                self.start[id as usize + 1] as usize,
+            );
+            for (p, &i) in self.pts[a..b].iter().zip(&self.idx[a..b]) {
                 let d = (p[0] - q[0]) * (p[0] - q[0])
                     + (p[1] - q[1]) * (p[1] - q[1])
                     + (p[2] - q[2]) * (p[2] - q[2]);
@@ -248,43 +240,33 @@ impl NnGrid {
         top.is_full() && top.worst() <= sure
     }
 
-    /// Scans cell `c`, keeping the nearest `(d², index)` in `best` and the second smallest d²
-    /// in `second`.
     #[inline]
-    fn scan(&self, c: [i64; 3], q: &Point, best: &mut (f32, u32), second: &mut f32) {
-        let (pts, idx) = self.cell(c);
-        for (p, &i) in pts.iter().zip(idx) {
+    fn scan(&self, key: u64, q: &Point, best: &mut (f32, u32)) {
+        let Some(&id) = self.cell_of_key.get(&key) else {
+            return;
+        };
+        let (a, b) = (
+            self.start[id as usize] as usize,
+            self.start[id as usize + 1] as usize,
+        );
+        for (p, &i) in self.pts[a..b].iter().zip(&self.idx[a..b]) {
             let d = (p[0] - q[0]) * (p[0] - q[0])
                 + (p[1] - q[1]) * (p[1] - q[1])
                 + (p[2] - q[2]) * (p[2] - q[2]);
             if d < best.0 {
-                *second = best.0;
                 *best = (d, i);
-            } else if d < *second {
-                *second = d;
             }
         }
     }
 
     /// The nearest point to `q` if it lies within `sqrt(max_d2)`.
     pub fn nearest_within(&self, q: &Point, max_d2: f32) -> Lookup {
-        self.nearest_within_gap(q, max_d2).0
-    }
-
-    /// As [`nearest_within`](Self::nearest_within), with a lower bound on the squared distance
-    /// from `q` to every point other than the one found (to every point when none is found;
-    /// 0 when the answer is `Unknown`). A query moved by δ keeps its answer while its distance to
-    /// it stays below `sqrt(gap) − δ`, which lets GICP skip the search once its steps are small.
-    pub fn nearest_within_gap(&self, q: &Point, max_d2: f32) -> (Lookup, f32) {
         let Some(c) = cell_of(q, self.inv) else {
-            return (Lookup::Unknown, 0.0);
+            return Lookup::Unknown;
         };
         let (gap, sure) = self.gaps(q, c);
         let mut best = (f32::INFINITY, u32::MAX);
-        let mut second = f32::INFINITY;
-        // Lower bound of the skipped cells' points.
-        let mut skipped = f32::INFINITY;
-        self.scan(c, q, &mut best, &mut second);
+        self.scan(pack(c), q, &mut best);
         for dx in 0..3 {
             for dy in 0..3 {
                 for dz in 0..3 {
@@ -293,31 +275,28 @@ impl NnGrid {
                     }
                     let lb = gap[0][dx] + gap[1][dy] + gap[2][dz];
                     if lb < best.0.min(max_d2) {
-                        let n = [
+                        let key = pack([
                             c[0] + dx as i64 - 1,
                             c[1] + dy as i64 - 1,
                             c[2] + dz as i64 - 1,
-                        ];
-                        self.scan(n, q, &mut best, &mut second);
-                    } else {
-                        skipped = skipped.min(lb);
+                        ]);
+                        self.scan(key, q, &mut best);
                     }
                 }
             }
         }
         // Everything outside the block is at least one edge plus the nearest face away.
-        let others = second.min(skipped).min(sure);
         if best.0 <= sure {
             if best.0 <= max_d2 {
-                (Lookup::Found(best.1, best.0), others)
+                Lookup::Found(best.1, best.0)
             } else {
-                (Lookup::None, others.min(best.0))
+                Lookup::None
             }
         } else if max_d2 < sure {
             // Any point within the radius would lie inside the block, and there is none.
-            (Lookup::None, others.min(best.0))
+            Lookup::None
         } else {
-            (Lookup::Unknown, 0.0)
+            Lookup::Unknown
         }
     }
 }
@@ -347,7 +326,6 @@ mod tests {
         }
         let g = NnGrid::new(&pts, 0.3).unwrap();
         let (mut found, mut unknown) = (0, 0);
-        let mut gap_sum = 0.0;
         for _ in 0..3000 {
             let q = [rnd() * 5.0 - 0.5, rnd() * 4.0 - 0.5, rnd() * 1.0 - 0.3];
             for max_d in [0.05f32, 0.5, 2.0] {
@@ -361,39 +339,14 @@ mod tests {
                         (d, i)
                     })
                     .fold((f32::INFINITY, 0), |a, b| if b.0 < a.0 { b } else { a });
-                let (lookup, gap2) = g.nearest_within_gap(&q, max_d2);
-                assert_eq!(lookup, g.nearest_within(&q, max_d2));
-                // The gap is a lower bound for every point but the answer, and not vacuous.
-                let skip = match lookup {
-                    Lookup::Found(i, _) => i as usize,
-                    _ => usize::MAX,
-                };
-                let d2 = |p: &Point| {
-                    (p[0] - q[0]).powi(2) + (p[1] - q[1]).powi(2) + (p[2] - q[2]).powi(2)
-                };
-                let others = pts
-                    .iter()
-                    .enumerate()
-                    .filter(|&(i, _)| i != skip)
-                    .map(|(_, p)| d2(p))
-                    .fold(f32::INFINITY, f32::min);
-                assert!(
-                    gap2 <= others * (1.0 + 1e-6),
-                    "query {q:?}: gap {gap2} > {others}"
-                );
-                match lookup {
+                match g.nearest_within(&q, max_d2) {
                     Lookup::Found(i, d) => {
                         found += 1;
                         assert!(d <= max_d2);
                         assert_eq!(d, bd, "query {q:?}: grid {i} at {d}, brute force {bd}");
-                        assert!(gap2 >= d, "query {q:?}: gap {gap2} below the answer {d}");
-                        gap_sum += (gap2.sqrt() - d.sqrt()) as f64;
                     }
                     Lookup::None => assert!(bd > max_d2, "query {q:?}: missed a point at {bd}"),
-                    Lookup::Unknown => {
-                        unknown += 1;
-                        assert_eq!(gap2, 0.0);
-                    }
+                    Lookup::Unknown => unknown += 1,
                 }
             }
         }
@@ -401,10 +354,6 @@ mod tests {
             found > 1000 && unknown < 3000,
             "{found} found, {unknown} deferred"
         );
-        // Room to move: on average the second point is millimetres farther than the first (these
-        // planes are sampled every ~4 cm; a 0.25 m voxel cloud gives centimetres).
-        let mean_gap = gap_sum / found as f64;
-        assert!(mean_gap > 0.002, "mean gap {mean_gap}");
     }
 
     #[test]
