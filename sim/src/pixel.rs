@@ -132,9 +132,50 @@ impl PixelGrid {
         (range_px, false)
     }
 
+    /// First sample index that beams of [`Self::cast_and_mark`] from (col, row) in the zone
+    /// must walk: every earlier sample is a seen free cell (no write, no hit), found from the
+    /// square rings of cells around the position's cell that are all seen and free.
+    ///
+    /// Why it is exact: if rings 0..k−1 are all seen free, every cell centre within Euclidean
+    /// distance k − 1 of the position is (its ring index is at most that distance + ½ < k), and
+    /// sample r lies within r + √½ of the position (rounding moves it at most ½ per axis), so
+    /// samples with r + √½ ≤ k − 1 (with a margin for float error) are seen free cells.
+    pub(crate) fn first_sample(&self, col: f64, row: f64, range_px: usize) -> usize {
+        let (cx, cy) = (round_small(col), round_small(row));
+        let k_max = range_px.min(self.range_px) as i64;
+        let mut k = 0i64;
+        while k <= k_max && self.ring_seen_free(cx, cy, k) {
+            k += 1;
+        }
+        let skip = k as f64 - 1.0 - std::f64::consts::FRAC_1_SQRT_2 - 1e-6;
+        if skip < 0.0 {
+            0
+        } else {
+            (skip.floor() as usize + 1).min(range_px)
+        }
+    }
+
+    /// Are all cells at Chebyshev distance exactly `k` from cell (cx, cy) seen free cells?
+    fn ring_seen_free(&self, cx: i64, cy: i64, k: i64) -> bool {
+        let row = |iy: i64, x0: i64, x1: i64| {
+            let i0 = ((iy + self.pad as i64) * self.stride as i64 + x0 + self.pad as i64) as usize;
+            let n = (x1 - x0 + 1) as usize;
+            self.cells[i0..i0 + n].iter().all(|&b| b == SEEN)
+        };
+        if k == 0 {
+            return row(cy, cx, cx);
+        }
+        if !row(cy - k, cx - k, cx + k) || !row(cy + k, cx - k, cx + k) {
+            return false;
+        }
+        (cy - k + 1..cy + k).all(|iy| row(iy, cx - k, cx - k) && row(iy, cx + k, cx + k))
+    }
+
     /// Cast one beam from a position in the zone and write its samples into the error-free
     /// overwrite map, calling `observe(ix, iy, occupied)` once per cell not yet SEEN. Same
-    /// samples and values as casting first and writing samples `0..=last` after.
+    /// samples and values as casting first and writing samples `0..=last` after; walking starts
+    /// at sample `first` (from [`Self::first_sample`]: the ones before are seen free cells).
+    #[allow(clippy::too_many_arguments)]
     #[inline]
     pub(crate) fn cast_and_mark(
         &mut self,
@@ -142,11 +183,12 @@ impl PixelGrid {
         row: f64,
         s: f64,
         c: f64,
+        first: usize,
         range_px: usize,
         mut observe: impl FnMut(i64, i64, bool),
     ) {
-        let mut rf = 0.0;
-        for r in 0..=range_px {
+        let mut rf = first as f64;
+        for r in first..=range_px {
             let (ix, iy, i) = self.sample(col, row, s, c, rf);
             rf += 1.0;
             let b = self.cells[i];
@@ -446,5 +488,57 @@ mod tests {
             assert!(ids.iter().all(|&i| (i as usize) < done.len()));
         }
         assert!(memo.ids.len() <= MAX_DIRECTIONS);
+    }
+
+    #[test]
+    fn first_sample_skips_only_seen_free_samples() {
+        let (w, h, range_px) = (60usize, 50usize, 20usize);
+        let pad = range_px + 3;
+        let stride = w + 2 * pad;
+        let mut cells = vec![OUT | OCC; stride * (h + 2 * pad)];
+        let mut state = 12345u64;
+        let mut next = || {
+            state = state
+                .wrapping_mul(6_364_136_223_846_793_005)
+                .wrapping_add(1_442_695_040_888_963_407);
+            (state >> 33) as f64 / (1u64 << 31) as f64
+        };
+        for iy in 0..h {
+            for ix in 0..w {
+                // Mostly seen free cells, a few unseen or obstacles.
+                let u = next();
+                cells[(iy + pad) * stride + ix + pad] = if u < 0.004 {
+                    OCC | SEEN
+                } else if u < 0.008 {
+                    0
+                } else {
+                    SEEN
+                };
+            }
+        }
+        let g = PixelGrid {
+            width: w,
+            height: h,
+            pad,
+            stride,
+            range_px,
+            cells,
+        };
+        let mut skipped = 0;
+        for _ in 0..3000 {
+            let col = -1.0 + next() * (w as f64 + 1.0);
+            let row = -1.0 + next() * (h as f64 + 1.0);
+            let first = g.first_sample(col, row, range_px);
+            skipped += first;
+            for k in 0..90 {
+                let phi = k as f64 * 4.0f64.to_radians() + next() * 0.01;
+                let (s, c) = phi.sin_cos();
+                for r in 0..first {
+                    let (_, _, i) = g.sample(col, row, s, c, r as f64);
+                    assert_eq!(g.cells[i], SEEN, "({col}, {row}) r {r} < first {first}");
+                }
+            }
+        }
+        assert!(skipped > 3000, "skips something: {skipped}");
     }
 }

@@ -665,6 +665,11 @@ impl Simulator {
             .pix
             .as_ref()
             .is_some_and(|p| p.in_zone(col, row, self.range_px));
+        // Seen free cells around the robot: fast-path beams start walking beyond them.
+        let first = match &self.pix {
+            Some(p) if in_zone && !log_odds => p.first_sample(col, row, self.range_px),
+            _ => 0,
+        };
         let mut memo = self.memo.begin(
             col,
             row,
@@ -698,7 +703,7 @@ impl Simulator {
                     done[id] = *stamp;
                 }
                 let ef = &mut self.ef_map;
-                pix.cast_and_mark(col, row, s, c, self.range_px, |ix, iy, occ| {
+                pix.cast_and_mark(col, row, s, c, first, self.range_px, |ix, iy, occ| {
                     ef.observe(ix, iy, occ, plan_free)
                 });
                 continue;
