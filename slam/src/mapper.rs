@@ -257,6 +257,9 @@ impl MapperConfig {
     }
 }
 
+/// Loop-closure batches at least this large are searched on rayon's pool.
+const PARALLEL_MIN_PAIRS: usize = 16;
+
 /// One accepted scan.
 #[derive(Clone, Debug)]
 pub struct Node {
@@ -482,7 +485,9 @@ impl Mapper2d {
                     }
                 }
             }
-            let found: Vec<Option<(usize, usize, Pose2)>> = if pairs.len() > 1 {
+            // Small batches (a new node against a few submaps) stay on this thread: waking
+            // the pool costs more than it saves and its idle spinning burns CPU.
+            let found: Vec<Option<(usize, usize, Pose2)>> = if pairs.len() >= PARALLEL_MIN_PAIRS {
                 use rayon::prelude::*;
                 pairs
                     .par_iter()
