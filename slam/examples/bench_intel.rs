@@ -46,10 +46,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let log = slam::read_log(&data.join("intel.gfs.log"), &ReadOptions::default())?;
     let rels = read_relations(&data.join("intel.relations"))?;
     let mut scans = log.scans;
-    let truth: Vec<_> = scans.iter().map(|s| s.odom).collect();
-    for (s, o) in scans.iter_mut().zip(noise.perturb(&truth)) {
-        s.odom = o;
-    }
+    let truth = noise.perturb_scans(&mut scans);
     let duration = scans.last().map(|s| s.timestamp).unwrap_or(0.0) - scans[0].timestamp;
     let t0 = Instant::now();
     let c0 = thread_cpu_seconds();

@@ -23,10 +23,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     }
     let log = slam::read_log(&data.join("intel.gfs.log"), &ReadOptions::default())?;
     let mut scans = log.scans;
-    let truth: Vec<_> = scans.iter().map(|s| s.odom).collect();
-    for (s, o) in scans.iter_mut().zip(noise.perturb(&truth)) {
-        s.odom = o;
-    }
+    let truth = noise.perturb_scans(&mut scans);
     let mut mapper = Mapper2d::new(cfg);
     let mut node_truth = Vec::new();
     for (s, t) in scans.iter().zip(&truth) {

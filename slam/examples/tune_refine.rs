@@ -21,10 +21,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     }
     let log = slam::read_log(&data.join("intel.gfs.log"), &ReadOptions::default())?;
     let mut scans = log.scans;
-    let truth: Vec<_> = scans.iter().map(|s| s.odom).collect();
-    for (s, o) in scans.iter_mut().zip(noise.perturb(&truth)) {
-        s.odom = o;
-    }
+    noise.perturb_scans(&mut scans);
     let voxel = cfg.voxel_filter_size;
     let mut mapper = Mapper2d::new(cfg);
     for s in &scans {

@@ -36,6 +36,16 @@ impl Default for OdometryNoise {
 }
 
 impl OdometryNoise {
+    /// Replace each scan's odometry pose by the noisy one (what `map --add-odometry-noise` and
+    /// the Intel benchmarks feed the mapper); returns the poses the scans carried before.
+    pub fn perturb_scans(&self, scans: &mut [crate::LaserScan]) -> Vec<Pose2> {
+        let truth: Vec<Pose2> = scans.iter().map(|s| s.odom).collect();
+        for (s, o) in scans.iter_mut().zip(self.perturb(&truth)) {
+            s.odom = o;
+        }
+        truth
+    }
+
     /// Noisy odometry poses for a sequence of true poses; starts at the first true pose.
     pub fn perturb(&self, truth: &[Pose2]) -> Vec<Pose2> {
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(self.seed);
@@ -104,5 +114,19 @@ mod tests {
         assert!(drift > 0.05 && drift < 20.0, "drift {drift}");
         let other = OdometryNoise { seed: 8, ..n }.perturb(&truth);
         assert_ne!(other, p);
+        // On scans: the odometry becomes the noisy sequence, the old poses come back.
+        let mut scans: Vec<crate::LaserScan> = truth
+            .iter()
+            .map(|&odom| crate::LaserScan {
+                ranges: vec![1.0],
+                angle_min: 0.0,
+                angle_increment: 0.0,
+                range_max: 80.0,
+                timestamp: 0.0,
+                odom,
+            })
+            .collect();
+        assert_eq!(n.perturb_scans(&mut scans), truth);
+        assert_eq!(scans.iter().map(|s| s.odom).collect::<Vec<_>>(), p);
     }
 }

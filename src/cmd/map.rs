@@ -71,10 +71,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     }
     anyhow::ensure!(!scans.is_empty(), "{}: no laser scans", args.log.display());
     if args.add_odometry_noise {
-        let truth: Vec<_> = scans.iter().map(|s| s.odom).collect();
-        for (s, o) in scans.iter_mut().zip(noise.perturb(&truth)) {
-            s.odom = o;
-        }
+        noise.perturb_scans(&mut scans);
     }
     std::fs::create_dir_all(&args.out)
         .with_context(|| format!("cannot create {}", args.out.display()))?;
