@@ -220,8 +220,6 @@ fn bench_vlp16_odometry() {
     run_vlp16("vlp16_odometry", &w, &wp, 0.5f64.to_radians());
 }
 
-/// The size: a VLP-16 in a 48 × 36 m L-shaped hall (9 m high, rack rows and pillars) leaves ≈ 7,500
-/// points after the 0.25 m voxel grid. Same settings as `bench_vlp16_odometry`.
 /// The size: a VLP-16 in a 48 × 36 m L-shaped hall (9 m high, rack rows and pillars)
 /// leaves ≈ 7,500 points after the 0.25 m voxel grid. Same settings as `bench_vlp16_odometry`.
 #[test]
