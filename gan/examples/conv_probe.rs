@@ -3,17 +3,8 @@
 use burn::tensor::{Device, Distribution, Tensor};
 use gan::nets::conv2d_gemm;
 
-fn cpu_s() -> f64 {
-    std::fs::read_dir("/proc/self/task")
-        .map(|d| {
-            d.filter_map(|e| e.ok())
-                .filter_map(|e| std::fs::read_to_string(e.path().join("schedstat")).ok())
-                .filter_map(|s| s.split_whitespace().next()?.parse::<f64>().ok())
-                .sum::<f64>()
-                * 1e-9
-        })
-        .unwrap_or(f64::NAN)
-}
+mod common;
+use common::process_cpu_s;
 
 fn main() {
     let dev = Device::flex().autodiff();
@@ -42,7 +33,7 @@ fn main() {
             .require_grad();
         let xd = x.clone().detach();
         let run = |mode: u8, bwd: bool| {
-            let c0 = cpu_s();
+            let c0 = process_cpu_s();
             for _ in 0..reps {
                 let xi = if bwd { x.clone() } else { xd.clone() };
                 let y = match mode {
@@ -79,7 +70,7 @@ fn main() {
                     let _ = y.into_data();
                 }
             }
-            (cpu_s() - c0) / reps as f64 * 1e3
+            (process_cpu_s() - c0) / reps as f64 * 1e3
         };
         let _ = (run(0, true), run(1, true), run(2, true));
         let (ff, fb, gf, gb) = (run(0, false), run(0, true), run(1, false), run(1, true));

@@ -4,19 +4,10 @@ use burn::nn::InstanceNormConfig;
 use burn::tensor::activation::relu;
 use burn::tensor::ops::PadMode;
 use burn::tensor::{Device, Distribution, Tensor};
-use gan::nets::{blur_down, blur_up};
+use gan::nets::{blur_down, blur_up, reflect};
 
-fn cpu_s() -> f64 {
-    std::fs::read_dir("/proc/self/task")
-        .map(|d| {
-            d.filter_map(|e| e.ok())
-                .filter_map(|e| std::fs::read_to_string(e.path().join("schedstat")).ok())
-                .filter_map(|s| s.split_whitespace().next()?.parse::<f64>().ok())
-                .sum::<f64>()
-                * 1e-9
-        })
-        .unwrap_or(f64::NAN)
-}
+mod common;
+use common::process_cpu_s;
 
 fn time(name: &str, shape: [usize; 4], f: &dyn Fn(Tensor<4>) -> Tensor<4>, dev: &Device) {
     let x = Tensor::<4>::random(shape, Distribution::Uniform(-1.0, 1.0), dev).require_grad();
@@ -24,7 +15,7 @@ fn time(name: &str, shape: [usize; 4], f: &dyn Fn(Tensor<4>) -> Tensor<4>, dev: 
     let mut res = [0.0; 2];
     for (i, bwd) in [false, true].into_iter().enumerate() {
         let _ = f(x.clone()).sum().backward();
-        let c0 = cpu_s();
+        let c0 = process_cpu_s();
         for _ in 0..reps {
             let y = f(if bwd { x.clone() } else { x.clone().detach() });
             if bwd {
@@ -34,7 +25,7 @@ fn time(name: &str, shape: [usize; 4], f: &dyn Fn(Tensor<4>) -> Tensor<4>, dev: 
                 let _ = y.into_data();
             }
         }
-        res[i] = (cpu_s() - c0) / reps as f64 * 1e3;
+        res[i] = (process_cpu_s() - c0) / reps as f64 * 1e3;
     }
     println!(
         "{name:<14} {shape:?}: fwd {:6.2} fwd+bwd {:6.2} ms cpu",
@@ -80,19 +71,6 @@ fn main() {
         let (ih, iw) = (idx(h), idx(w));
         x.select(3, iw).select(2, ih)
     };
-    let cat_reflect = |x: Tensor<4>, p: usize| {
-        let side = |x: Tensor<4>, d: usize| {
-            let n = x.dims()[d];
-            let (a, b) = (x.clone().narrow(d, 1, p), x.clone().narrow(d, n - 1 - p, p));
-            let (a, b) = if p > 1 {
-                (a.flip([d]), b.flip([d]))
-            } else {
-                (a, b)
-            };
-            Tensor::cat(vec![a, x, b], d)
-        };
-        side(side(x, 3), 2)
-    };
     for s in [[2, 16, 96, 96], [2, 32, 96, 96], [2, 64, 24, 24]] {
         time(
             "reflect1",
@@ -101,14 +79,9 @@ fn main() {
             &dev,
         );
         time("sel_reflect1", s, &|x| sel_reflect(x, 1), &dev);
-        time("cat_reflect1", s, &|x| cat_reflect(x, 1), &dev);
+        time("cat_reflect1", s, &|x| reflect(x, 1), &dev);
     }
-    time(
-        "cat_reflect3",
-        [2, 16, 96, 96],
-        &|x| cat_reflect(x, 3),
-        &dev,
-    );
+    time("cat_reflect3", [2, 16, 96, 96], &|x| reflect(x, 3), &dev);
     time(
         "sel_reflect3",
         [2, 16, 96, 96],
