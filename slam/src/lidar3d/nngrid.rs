@@ -29,6 +29,12 @@ fn cell_of(p: &Point, inv: f64) -> Option<[i64; 3]> {
     Some(c)
 }
 
+/// Squared distance, summed in the same order everywhere so results stay bit-identical.
+#[inline(always)]
+fn dist2(p: &Point, q: &Point) -> f32 {
+    (p[0] - q[0]) * (p[0] - q[0]) + (p[1] - q[1]) * (p[1] - q[1]) + (p[2] - q[2]) * (p[2] - q[2])
+}
+
 fn pack(c: [i64; 3]) -> u64 {
     (((c[0] + B) as u64) << 42) | (((c[1] + B) as u64) << 21) | (c[2] + B) as u64
 }
@@ -223,36 +229,32 @@ impl NnGrid {
                 c[1] + dy as i64 - 1,
                 c[2] + dz as i64 - 1,
             ]);
-            let Some(&id) = self.cell_of_key.get(&key) else {
-                continue;
-            };
-            let (a, b) = (
-                self.start[id as usize] as usize,
-                self.start[id as usize + 1] as usize,
-            );
-            for (p, &i) in self.pts[a..b].iter().zip(&self.idx[a..b]) {
-                let d = (p[0] - q[0]) * (p[0] - q[0])
-                    + (p[1] - q[1]) * (p[1] - q[1])
-                    + (p[2] - q[2]) * (p[2] - q[2]);
-                top.push(d, i);
+            let (pts, idx) = self.cell(key);
+            for (p, &i) in pts.iter().zip(idx) {
+                top.push(dist2(p, q), i);
             }
         }
         top.is_full() && top.worst() <= sure
     }
 
+    /// The points of one cell and their indices in the input (empty for an empty cell).
     #[inline]
-    fn scan(&self, key: u64, q: &Point, best: &mut (f32, u32)) {
+    fn cell(&self, key: u64) -> (&[Point], &[u32]) {
         let Some(&id) = self.cell_of_key.get(&key) else {
-            return;
+            return (&[], &[]);
         };
         let (a, b) = (
             self.start[id as usize] as usize,
             self.start[id as usize + 1] as usize,
         );
-        for (p, &i) in self.pts[a..b].iter().zip(&self.idx[a..b]) {
-            let d = (p[0] - q[0]) * (p[0] - q[0])
-                + (p[1] - q[1]) * (p[1] - q[1])
-                + (p[2] - q[2]) * (p[2] - q[2]);
+        (&self.pts[a..b], &self.idx[a..b])
+    }
+
+    #[inline]
+    fn scan(&self, key: u64, q: &Point, best: &mut (f32, u32)) {
+        let (pts, idx) = self.cell(key);
+        for (p, &i) in pts.iter().zip(idx) {
+            let d = dist2(p, q);
             if d < best.0 {
                 *best = (d, i);
             }
