@@ -6,7 +6,9 @@ use std::path::PathBuf;
 use std::time::Instant;
 
 use slam::metrics::{RelationsReport, read_relations, relation_errors, relations_error};
-use slam::{INTEL_GFS_TO_UNIX, Mapper2d, MapperConfig, ReadOptions, Trajectory};
+use slam::{INTEL_GFS_TO_UNIX, Mapper2d, MapperConfig, Trajectory};
+
+mod common;
 
 /// On-CPU time of the calling thread (s) from `/proc/thread-self/schedstat`: wall time on the
 /// shared 2-core box counts other sessions' load. `None` off Linux.
@@ -39,23 +41,16 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         .map(PathBuf::from)
         .unwrap_or(root.join("../shared/data/real/carmen"));
     let cfg = MapperConfig::load(&config)?;
-    let mut noise = cfg.odometry_noise;
-    if let Some(s) = args.get(3) {
-        noise.seed = s.parse()?;
-    }
-    let log = slam::read_log(&data.join("intel.gfs.log"), &ReadOptions::default())?;
+    let noise = common::with_seed(cfg.odometry_noise, args.get(3))?;
+    let (scans, truth) = common::noisy_log(&data.join("intel.gfs.log"), &noise)?;
     let rels = read_relations(&data.join("intel.relations"))?;
-    let mut scans = log.scans;
-    let truth = noise.perturb_scans(&mut scans);
     let duration = scans.last().map(|s| s.timestamp).unwrap_or(0.0) - scans[0].timestamp;
     let t0 = Instant::now();
     let c0 = thread_cpu_seconds();
     let p0 = process_cpu_seconds();
     let final_iterations = cfg.final_optimization_iterations;
     let mut mapper = Mapper2d::new(cfg);
-    for s in &scans {
-        mapper.insert(s, s.odom);
-    }
+    common::insert_all(&mut mapper, &scans);
     // What `finish` does, in two timed steps: the final optimisation, the global refinement.
     mapper.optimize(final_iterations);
     let c1 = thread_cpu_seconds();

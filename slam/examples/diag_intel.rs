@@ -9,17 +9,15 @@ use std::path::PathBuf;
 
 use ogm::wrap_angle;
 use slam::metrics::{ate, read_relations, relations_error};
-use slam::{INTEL_GFS_TO_UNIX, Mapper2d, MapperConfig, ReadOptions, Trajectory};
+use slam::{INTEL_GFS_TO_UNIX, Mapper2d, MapperConfig, Trajectory};
+
+mod common;
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let args: Vec<String> = std::env::args().collect();
     let root = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("..");
     let data = root.join("../shared/data/real/carmen");
     let mut cfg = MapperConfig::load(&root.join("configs/slam/carmen.json"))?;
-    let mut noise = cfg.odometry_noise;
-    if let Some(s) = args.get(1) {
-        noise.seed = s.parse()?;
-    }
     if let Some(l) = args.get(2) {
         cfg.loop_closure.enabled = l == "1";
     }
@@ -33,16 +31,13 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         .get(5)
         .map(PathBuf::from)
         .unwrap_or(data.join("intel.gfs.log"));
-    let log = slam::read_log(&log_path, &ReadOptions::default())?;
-    let mut scans = log.scans;
-    let truth = noise.perturb_scans(&mut scans);
+    let noise = common::with_seed(cfg.odometry_noise, args.get(1))?;
+    let (scans, truth) = common::noisy_log(&log_path, &noise)?;
     let mut mapper = Mapper2d::new(cfg);
-    let mut node_truth = Vec::new();
-    for (s, t) in scans.iter().zip(&truth) {
-        if mapper.insert(s, s.odom).is_some() {
-            node_truth.push((*t, s.odom));
-        }
-    }
+    let node_truth: Vec<_> = common::insert_all(&mut mapper, &scans)
+        .into_iter()
+        .map(|i| (truth[i], scans[i].odom))
+        .collect();
     mapper.finish();
     let nodes = mapper.nodes();
     for i in 1..nodes.len() {

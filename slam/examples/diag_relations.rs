@@ -6,7 +6,9 @@
 use std::path::PathBuf;
 
 use slam::metrics::read_relations;
-use slam::{INTEL_GFS_TO_UNIX, Mapper2d, MapperConfig, ReadOptions, Trajectory};
+use slam::{INTEL_GFS_TO_UNIX, Mapper2d, MapperConfig, Trajectory};
+
+mod common;
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let args: Vec<String> = std::env::args().collect();
@@ -17,20 +19,13 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         .map(PathBuf::from)
         .unwrap_or(root.join("configs/slam/carmen.json"));
     let cfg = MapperConfig::load(&config)?;
-    let mut noise = cfg.odometry_noise;
-    if let Some(s) = args.get(1) {
-        noise.seed = s.parse()?;
-    }
-    let log = slam::read_log(&data.join("intel.gfs.log"), &ReadOptions::default())?;
-    let mut scans = log.scans;
-    let truth = noise.perturb_scans(&mut scans);
+    let noise = common::with_seed(cfg.odometry_noise, args.get(1))?;
+    let (scans, truth) = common::noisy_log(&data.join("intel.gfs.log"), &noise)?;
     let mut mapper = Mapper2d::new(cfg);
-    let mut node_truth = Vec::new();
-    for (s, t) in scans.iter().zip(&truth) {
-        if mapper.insert(s, s.odom).is_some() {
-            node_truth.push(*t);
-        }
-    }
+    let node_truth: Vec<_> = common::insert_all(&mut mapper, &scans)
+        .into_iter()
+        .map(|i| truth[i])
+        .collect();
     mapper.finish();
     let traj = mapper.trajectory();
     // Consecutive nodes: error of the final (global) increment against the corrected one.

@@ -7,7 +7,9 @@ use std::path::PathBuf;
 use slam::bundle::{GlobalRefinement, refine_poses};
 use slam::metrics::{RelationsReport, read_relations, relation_errors};
 use slam::submap::voxel_filter;
-use slam::{INTEL_GFS_TO_UNIX, Mapper2d, MapperConfig, ReadOptions, Trajectory};
+use slam::{INTEL_GFS_TO_UNIX, Mapper2d, MapperConfig, Trajectory};
+
+mod common;
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let args: Vec<String> = std::env::args().collect();
@@ -15,18 +17,11 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let data = root.join("../shared/data/real/carmen");
     let mut cfg = MapperConfig::load(&root.join("configs/slam/carmen.json"))?;
     cfg.global_refinement.rounds = 0;
-    let mut noise = cfg.odometry_noise;
-    if let Some(s) = args.get(1) {
-        noise.seed = s.parse()?;
-    }
-    let log = slam::read_log(&data.join("intel.gfs.log"), &ReadOptions::default())?;
-    let mut scans = log.scans;
-    noise.perturb_scans(&mut scans);
+    let noise = common::with_seed(cfg.odometry_noise, args.get(1))?;
+    let (scans, _) = common::noisy_log(&data.join("intel.gfs.log"), &noise)?;
     let voxel = cfg.voxel_filter_size;
     let mut mapper = Mapper2d::new(cfg);
-    for s in &scans {
-        mapper.insert(s, s.odom);
-    }
+    common::insert_all(&mut mapper, &scans);
     mapper.finish();
     let rels = read_relations(&data.join("intel.relations"))?;
     let score = |poses: &[ogm::Pose2]| {
