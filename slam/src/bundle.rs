@@ -441,16 +441,20 @@ pub fn refine_poses(
                 }),
             }
         }
-        if params.smooth_translation_weight > 0.0 || params.smooth_rotation_weight > 0.0 {
+        // Edges k-1 → k measuring the increments of `chain` (its first n poses).
+        let add_chain = |g: &mut PoseGraph, chain: &[Pose2], information: Mat3, huber| {
             for k in 1..n {
                 g.add_edge(Edge {
                     i: k - 1,
                     j: k,
-                    measurement: poses[k - 1].inverse().compose(&poses[k]),
-                    information: smooth,
-                    huber: None,
+                    measurement: chain[k - 1].inverse().compose(&chain[k]),
+                    information,
+                    huber,
                 });
             }
+        };
+        if params.smooth_translation_weight > 0.0 || params.smooth_rotation_weight > 0.0 {
+            add_chain(&mut g, poses, smooth, None);
         }
         if let Some(odom) = odometry.filter(|o| o.len() >= n)
             && (params.odometry_translation_weight > 0.0 || params.odometry_rotation_weight > 0.0)
@@ -459,15 +463,7 @@ pub fn refine_poses(
                 params.odometry_translation_weight,
                 params.odometry_rotation_weight,
             );
-            for k in 1..n {
-                g.add_edge(Edge {
-                    i: k - 1,
-                    j: k,
-                    measurement: odom[k - 1].inverse().compose(&odom[k]),
-                    information: info,
-                    huber: Some(params.odometry_huber),
-                });
-            }
+            add_chain(&mut g, odom, info, Some(params.odometry_huber));
         }
         g.optimize(10);
         let mut shift = 0.0;
