@@ -42,6 +42,7 @@ fn random_data(size: usize, n: usize, seed: u64) -> Dataset {
         train_b: (0..n).map(&mut img).collect(),
         test_a: Vec::new(),
         test_pairs: Vec::new(),
+        train_pairs: vec![None; n],
         size,
     }
 }

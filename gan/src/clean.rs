@@ -148,9 +148,23 @@ impl Cleaner {
         y.into_data().try_into_vec_as::<f32>().unwrap_or_default()
     }
 
-    /// Clean a trinary map with the default options (resize mode, as the paper).
+    /// The mode this generator was trained for: tiled for a model trained on native-resolution
+    /// tiles (`model.native_tiles`), else the paper's resize.
+    pub fn default_mode(&self) -> Mode {
+        if self.model.native_tiles {
+            Mode::Tiled
+        } else {
+            Mode::Resize
+        }
+    }
+
+    /// Clean a trinary map with the default options in the generator's own mode.
     pub fn clean(&self, grid: &TrinaryGrid) -> TrinaryGrid {
-        self.clean_with(grid, &CleanOptions::default())
+        let opts = CleanOptions {
+            mode: self.default_mode(),
+            ..CleanOptions::default()
+        };
+        self.clean_with(grid, &opts)
     }
 
     /// Clean a probability map: the confidence filter first, then [`Cleaner::clean_with`].

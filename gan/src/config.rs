@@ -24,6 +24,9 @@ pub struct ModelConfig {
     pub size: usize,
     /// Width of the PatchSampleF MLP (CUT: 256).
     pub netf_nc: usize,
+    /// Trained on native-resolution tiles (not on whole maps squeezed to `size`): `clean`
+    /// then runs in tiled mode unless told otherwise.
+    pub native_tiles: bool,
 }
 
 impl Default for ModelConfig {
@@ -37,6 +40,7 @@ impl Default for ModelConfig {
             n_layers_d: 3,
             size: 256,
             netf_nc: 256,
+            native_tiles: false,
         }
     }
 }
@@ -77,6 +81,18 @@ pub struct GanConfig {
     pub nce_t: f64,
     pub lambda_gan: f64,
     pub lambda_nce: f64,
+    /// Weight of a supervised L1 term towards each sample's true map (`pairedB/`), on the
+    /// cells near what the robot observed ([`crate::data::paired_target`]). Not in CUT or the
+    /// paper (0 there, the default): the simulator knows the truth, and an unpaired GAN does
+    /// not learn to keep walls within a CPU hour.
+    pub lambda_paired: f64,
+    /// Cells (Chebyshev) around the observed cells where the truth is the target.
+    pub paired_radius: usize,
+    /// Loss weight of target wall cells relative to the others.
+    pub paired_wall_weight: f64,
+    /// Train only on erroneous maps with at least this fraction of known cells (native tiles
+    /// of a partly explored plan are often all unknown; 0 = keep all).
+    pub min_known: f64,
     /// Identity NCE on domain Y (CUT mode: true).
     pub nce_idt: bool,
     pub lr: f64,
@@ -113,6 +129,10 @@ impl Default for GanConfig {
             nce_t: 0.07,
             lambda_gan: 1.0,
             lambda_nce: 1.0,
+            lambda_paired: 0.0,
+            paired_radius: 3,
+            paired_wall_weight: 1.0,
+            min_known: 0.0,
             nce_idt: true,
             lr: 2e-4,
             beta1: 0.5,
@@ -184,6 +204,15 @@ impl GanConfig {
         }
         if !(self.lr > 0.0 && self.lr <= 1.0) {
             return Err("lr: must be in (0, 1]".into());
+        }
+        if !(self.lambda_paired >= 0.0 && self.lambda_paired.is_finite()) {
+            return Err("lambda_paired: must be a finite number >= 0".into());
+        }
+        if !(self.paired_wall_weight > 0.0 && self.paired_wall_weight.is_finite()) {
+            return Err("paired_wall_weight: must be a finite number > 0".into());
+        }
+        if !(0.0..1.0).contains(&self.min_known) {
+            return Err("min_known: must be in [0, 1)".into());
         }
         if self.n_epochs + self.n_epochs_decay == 0 {
             return Err("n_epochs + n_epochs_decay: must be > 0".into());

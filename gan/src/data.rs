@@ -160,6 +160,8 @@ pub struct Dataset {
     pub test_a: Vec<MapImage>,
     /// Clean targets for `test_a`, matched by file name (testB, or pairedB).
     pub test_pairs: Vec<(usize, MapImage)>,
+    /// The true map of each `train_a` image (pairedB/ of the same name), where there is one.
+    pub train_pairs: Vec<Option<MapImage>>,
     pub size: usize,
 }
 
@@ -207,15 +209,89 @@ impl Dataset {
                     .map(|b| (i, b.clone()))
             })
             .collect();
+        let by_name: std::collections::HashMap<&str, &MapImage> =
+            paired_b.iter().map(|b| (b.name.as_str(), b)).collect();
+        let train_pairs = train_a
+            .iter()
+            .map(|a| by_name.get(a.name.as_str()).map(|&b| b.clone()))
+            .collect();
         Ok(Dataset {
             root: root.to_path_buf(),
             train_a,
             train_b,
             test_a,
             test_pairs,
+            train_pairs,
             size,
         })
     }
+}
+
+/// Fraction of known (free or occupied) cells of an image in tensor values.
+pub fn known_fraction(data: &[f32]) -> f64 {
+    if data.is_empty() {
+        return 0.0;
+    }
+    let known = data
+        .iter()
+        .filter(|&&v| Cell::from_tensor(v) != Cell::Unknown)
+        .count();
+    known as f64 / data.len() as f64
+}
+
+/// The supervised target of an erroneous map `a` and its true map `truth` (square, side
+/// `size`): the truth on the cells within `radius` (Chebyshev) of a cell the robot observed,
+/// unknown elsewhere. Walls the robot never came near cannot be inferred from the map, so they
+/// are not asked for. Also returns the per-cell loss weights (`wall_weight` on target walls,
+/// 1 elsewhere): walls are a few percent of the cells, and an unweighted L1 would learn to
+/// drop any wall it is unsure of.
+pub fn paired_target(
+    a: &[f32],
+    truth: &[f32],
+    size: usize,
+    radius: usize,
+    wall_weight: f32,
+) -> (Vec<f32>, Vec<f32>) {
+    let known: Vec<bool> = a
+        .iter()
+        .map(|&v| Cell::from_tensor(v) != Cell::Unknown)
+        .collect();
+    // Separable dilation of the observed mask: rows, then columns.
+    let dilate = |m: &[bool], horizontal: bool| -> Vec<bool> {
+        let mut out = vec![false; m.len()];
+        for y in 0..size {
+            for x in 0..size {
+                let (c, lo_hi) = if horizontal { (x, y) } else { (y, x) };
+                let lo = c.saturating_sub(radius);
+                let hi = (c + radius).min(size - 1);
+                out[y * size + x] = (lo..=hi).any(|k| {
+                    if horizontal {
+                        m[lo_hi * size + k]
+                    } else {
+                        m[k * size + lo_hi]
+                    }
+                });
+            }
+        }
+        out
+    };
+    let near = dilate(&dilate(&known, true), false);
+    let target: Vec<f32> = truth
+        .iter()
+        .zip(&near)
+        .map(|(&t, &n)| {
+            if n {
+                Cell::from_tensor(t).to_tensor()
+            } else {
+                0.0
+            }
+        })
+        .collect();
+    let weight = target
+        .iter()
+        .map(|&t| if t < 0.0 { wall_weight } else { 1.0 })
+        .collect();
+    (target, weight)
 }
 
 /// Flip a square image horizontally and/or vertically.
@@ -259,5 +335,36 @@ pub fn score(pred: &[f32], target: &[f32]) -> MapScore {
         accuracy: r(same, pred.len()),
         wall_iou: r(wi, wu),
         free_iou: r(fi, fu),
+    }
+}
+
+#[cfg(test)]
+mod paired_tests {
+    use super::*;
+
+    #[test]
+    fn paired_target_keeps_the_truth_near_observed_cells_only() {
+        // 8×8: the robot saw one free cell at (1, 1); the truth is a wall column at x = 5
+        // and free elsewhere.
+        let s = 8;
+        let mut a = vec![0.0f32; s * s];
+        a[s + 1] = 1.0;
+        let truth: Vec<f32> = (0..s * s)
+            .map(|i| if i % s == 5 { -1.0 } else { 1.0 })
+            .collect();
+        let (t, w) = paired_target(&a, &truth, s, 2, 3.0);
+        for y in 0..s {
+            for x in 0..s {
+                let near = x <= 3 && y <= 3;
+                let want = if near { truth[y * s + x] } else { 0.0 };
+                assert_eq!(t[y * s + x], want, "cell ({x}, {y})");
+                assert_eq!(w[y * s + x], 1.0, "no target wall within reach");
+            }
+        }
+        // Radius 4 reaches the wall column: those target cells are walls, weighted.
+        let (t, w) = paired_target(&a, &truth, s, 4, 3.0);
+        assert_eq!((t[5], w[5]), (-1.0, 3.0));
+        assert_eq!((t[6], w[6]), (0.0, 1.0), "x = 6 is 5 cells away");
+        assert_eq!(known_fraction(&a), 1.0 / 64.0);
     }
 }

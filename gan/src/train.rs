@@ -5,7 +5,9 @@
 //! `λ_GAN·MSE(D(fake_B), 1) + λ_NCE·½(NCE(A, fake_B) + NCE(B, idt_B))`. The source features are
 //! the taps of the very forward pass that made `fake` (CUT re-encodes the source; the values
 //! and gradients are the same), and the two NCE calls run as one batch of 2 (negatives stay
-//! per image, so the batched mean is exactly ½(X + Y)).
+//! per image, so the batched mean is exactly ½(X + Y)). With `lambda_paired > 0` the G step
+//! adds `λ_paired·mean(w·|fake_B − target|)` towards the sample's true map
+//! ([`crate::data::paired_target`]), which CUT does not have.
 //!
 //! Data order, flips and patch ids are pure functions of `(seed, iteration)`, so a resumed run
 //! draws the same samples as an uninterrupted one; with the same weights and Adam state it
@@ -23,7 +25,7 @@ use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
 use crate::config::{GanConfig, ModelConfig, QsMode};
-use crate::data::{Dataset, MapScore, encode_png, flip, score};
+use crate::data::{Dataset, MapScore, encode_png, flip, known_fraction, paired_target, score};
 use crate::nce::{Anchors, PatchSampleF, patch_nce_loss, qs_attention, sample_patch_ids};
 use crate::nets::{Discriminator, Generator};
 use crate::{GanError, write_atomic};
@@ -38,6 +40,9 @@ pub struct StepLosses {
     pub g_gan: f32,
     pub nce_x: f32,
     pub nce_y: f32,
+    /// The supervised term (0 unless `lambda_paired > 0`; absent in older logs).
+    #[serde(default)]
+    pub paired: f32,
     pub g_total: f32,
 }
 
@@ -67,6 +72,9 @@ pub struct Trainer {
     /// Iterations completed.
     pub iter: u64,
     data: Dataset,
+    /// The `train_a` images trained on (all, or those passing `min_known` and, with a paired
+    /// term, having a true map).
+    a_index: Vec<usize>,
 }
 
 fn to_bytes(m: impl Module, path: &Path) -> Result<Vec<u8>, GanError> {
@@ -112,6 +120,26 @@ impl Trainer {
                 data.size, cfg.model.size
             )));
         }
+        let paired = cfg.lambda_paired > 0.0;
+        let a_index: Vec<usize> = (0..data.train_a.len())
+            .filter(|&i| {
+                (cfg.min_known == 0.0 || known_fraction(&data.train_a[i].data) >= cfg.min_known)
+                    && (!paired || data.train_pairs.get(i).is_some_and(|p| p.is_some()))
+            })
+            .collect();
+        if a_index.is_empty() {
+            return Err(GanError::Dataset(format!(
+                "{}: no trainA image to train on ({} images; min_known {}{})",
+                data.root.join("trainA").display(),
+                data.train_a.len(),
+                cfg.min_known,
+                if paired {
+                    ", lambda_paired > 0 needs pairedB/ images named as the trainA ones"
+                } else {
+                    ""
+                }
+            )));
+        }
         dev.seed(cfg.seed);
         let m = &cfg.model;
         let g = Generator::new(m, cfg.init, cfg.init_gain, &dev);
@@ -133,11 +161,17 @@ impl Trainer {
             f,
             iter: 0,
             data,
+            a_index,
         })
     }
 
+    /// Erroneous maps trained on (after `min_known` and the pairing requirement).
+    pub fn train_len(&self) -> usize {
+        self.a_index.len()
+    }
+
     pub fn iters_per_epoch(&self) -> u64 {
-        self.data.train_a.len().max(self.data.train_b.len()) as u64
+        self.a_index.len().max(self.data.train_b.len()) as u64
     }
 
     /// Iterations the whole run takes (epochs, capped by `max_iters`).
@@ -156,26 +190,39 @@ impl Trainer {
         r
     }
 
-    /// The (A, B) pair of iteration `iter`: A in a seeded per-epoch order, B uniform, flips.
-    fn sample(&self, iter: u64) -> (Vec<f32>, Vec<f32>, ChaCha8Rng) {
+    /// The (A, B) pair of iteration `iter`: A in a seeded per-epoch order, B uniform, flips;
+    /// with a paired term also A's supervised target and weights, flipped as A.
+    #[allow(clippy::type_complexity)]
+    fn sample(&self, iter: u64) -> (Vec<f32>, Vec<f32>, Option<(Vec<f32>, Vec<f32>)>, ChaCha8Rng) {
         let ipe = self.iters_per_epoch();
         let epoch = iter / ipe;
         let mut order: Vec<u64> = (0..ipe).collect();
         let mut er = ChaCha8Rng::seed_from_u64(self.cfg.seed ^ 0x5eed_0a0a_0a0a_0a0a);
         er.set_stream(epoch);
         order.shuffle(&mut er);
-        let a_i = (order[(iter % ipe) as usize] as usize) % self.data.train_a.len();
+        let a_i = self.a_index[(order[(iter % ipe) as usize] as usize) % self.a_index.len()];
         let mut r = self.iter_rng(iter);
         let b_i = r.random_range(0..self.data.train_b.len());
         let s = self.data.size;
         let mut a = self.data.train_a[a_i].data.clone();
         let mut b = self.data.train_b[b_i].data.clone();
+        let mut t = match self.data.train_pairs.get(a_i) {
+            Some(Some(truth)) if self.cfg.lambda_paired > 0.0 => Some(paired_target(
+                &a,
+                &truth.data,
+                s,
+                self.cfg.paired_radius,
+                self.cfg.paired_wall_weight as f32,
+            )),
+            _ => None,
+        };
         if self.cfg.flip {
             let (ah, av, bh, bv) = (r.random(), r.random(), r.random(), r.random());
             a = flip(&a, s, ah, av);
             b = flip(&b, s, bh, bv);
+            t = t.map(|(t, w)| (flip(&t, s, ah, av), flip(&w, s, ah, av)));
         }
-        (a, b, r)
+        (a, b, t, r)
     }
 
     fn image(&self, v: Vec<f32>) -> Tensor<4> {
@@ -184,6 +231,12 @@ impl Trainer {
         // Maps are single-channel; a multi-channel model gets the channel repeated.
         let v: Vec<f32> = (0..c).flat_map(|_| v.iter().copied()).collect();
         Tensor::from_data(TensorData::new(v, [1, c, s, s]), &self.dev)
+    }
+
+    /// A one-channel `[1, 1, s, s]` tensor.
+    fn image1(&self, v: Vec<f32>) -> Tensor<4> {
+        let s = self.data.size;
+        Tensor::from_data(TensorData::new(v, [1, 1, s, s]), &self.dev)
     }
 
     /// Anchors for every NCE layer from the source features (random patches or QS-Attn).
@@ -243,7 +296,7 @@ impl Trainer {
         let iter = self.iter;
         let epoch = (iter / self.iters_per_epoch()) as usize;
         let lr = self.cfg.lr_at_epoch(epoch);
-        let (a, b, mut rng) = self.sample(iter);
+        let (a, b, paired, mut rng) = self.sample(iter);
         let real_a = self.image(a);
         let real_b = self.image(b);
         let idt = self.cfg.nce_idt;
@@ -255,6 +308,15 @@ impl Trainer {
         // One G pass gives the translation and the source NCE features.
         let (fake, feats_k) = self.g.forward_with_taps(real, &self.cfg.nce_layers);
         let fake_b = fake.clone().narrow(0, 0, 1);
+        let loss_paired = paired.map(|(t, w)| {
+            let t = self.image1(t);
+            let w = self.image1(w);
+            (fake_b.clone().narrow(1, 0, 1) - t)
+                .abs()
+                .mul(w)
+                .mean()
+                .mul_scalar(self.cfg.lambda_paired)
+        });
 
         // D step: fake and real in one batch of 2 (instance norm and convs act per image, so
         // the scores are those of two separate passes, at one pass's op overhead).
@@ -285,7 +347,10 @@ impl Trainer {
             None => nce_x.clone(),
         }
         .mul_scalar(self.cfg.lambda_nce);
-        let total = loss_gan.clone() + nce_total;
+        let mut total = loss_gan.clone() + nce_total;
+        if let Some(p) = &loss_paired {
+            total = total + p.clone();
+        }
         let mut grads = total.backward();
         let gg = GradientsParams::from_module(&mut grads, &self.g);
         let gf = GradientsParams::from_module(&mut grads, &self.f);
@@ -301,6 +366,7 @@ impl Trainer {
             g_gan: s(loss_gan),
             nce_x: s(nce_x),
             nce_y: nce_y.map(s).unwrap_or(0.0),
+            paired: loss_paired.map(s).unwrap_or(0.0),
             g_total: s(total),
         }
     }
@@ -343,12 +409,24 @@ impl Trainer {
     pub fn sample_grid(&self) -> Result<Vec<u8>, GanError> {
         let s = self.data.size;
         let rows: Vec<(Vec<f32>, Option<Vec<f32>>)> = if self.data.test_pairs.is_empty() {
-            let src = if self.data.test_a.is_empty() {
-                &self.data.train_a
+            if self.data.test_a.is_empty() {
+                // Training maps the run actually uses, with their true maps where known.
+                self.a_index
+                    .iter()
+                    .take(4)
+                    .map(|&i| {
+                        let t = self.data.train_pairs.get(i).cloned().flatten();
+                        (self.data.train_a[i].data.clone(), t.map(|t| t.data))
+                    })
+                    .collect()
             } else {
-                &self.data.test_a
-            };
-            src.iter().take(4).map(|m| (m.data.clone(), None)).collect()
+                self.data
+                    .test_a
+                    .iter()
+                    .take(4)
+                    .map(|m| (m.data.clone(), None))
+                    .collect()
+            }
         } else {
             self.data
                 .test_pairs

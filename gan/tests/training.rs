@@ -66,6 +66,7 @@ fn tiny() -> GanConfig {
             n_layers_d: 2,
             size: S,
             netf_nc: 16,
+            native_tiles: false,
         },
         nce_layers: vec![0, 4, 8, 12],
         qs_layers: vec![3],
@@ -174,4 +175,58 @@ fn save_then_load_gives_identical_outputs() {
         .err()
         .unwrap();
     assert!(err.to_string().contains("bad.bpk"), "{err}");
+}
+
+/// The dataset of `write_dataset` plus `pairedB/` (the clean room of every erroneous map).
+fn write_paired_dataset(root: &Path) {
+    write_dataset(root);
+    let p = root.join("pairedB");
+    std::fs::create_dir_all(&p).unwrap();
+    for dir in ["trainB", "testB"] {
+        for e in std::fs::read_dir(root.join(dir)).unwrap() {
+            let e = e.unwrap().path();
+            std::fs::copy(&e, p.join(e.file_name().unwrap())).unwrap();
+        }
+    }
+}
+
+#[test]
+fn paired_term_is_trained_and_logged() {
+    let _guard = lock();
+    let dir = tempfile::tempdir().unwrap();
+    write_paired_dataset(dir.path());
+    let data = Dataset::open(dir.path(), S).unwrap();
+    assert_eq!(data.train_pairs.iter().filter(|p| p.is_some()).count(), 4);
+    let cfg = GanConfig {
+        lambda_paired: 10.0,
+        paired_wall_weight: 4.0,
+        ..tiny()
+    };
+    let mut t = Trainer::new(cfg, data.clone(), dev()).unwrap();
+    let before = t.evaluate();
+    let losses: Vec<_> = (0..120).map(|_| t.step()).collect();
+    let mean = |r: std::ops::Range<usize>| {
+        losses[r.clone()].iter().map(|l| l.paired).sum::<f32>() / r.len() as f32
+    };
+    let (p0, p1) = (mean(0..10), mean(110..120));
+    assert!(p0 > 0.0 && p1 < 0.7 * p0, "paired L1 {p0} → {p1}");
+    // The held-out room gets closer to its truth than the untrained net's output.
+    let after = t.evaluate();
+    assert!(
+        after.output.accuracy > before.output.accuracy,
+        "held-out accuracy {} → {}",
+        before.output.accuracy,
+        after.output.accuracy
+    );
+
+    // Without pairs, a paired config is refused with a message naming the folder.
+    let bare = tempfile::tempdir().unwrap();
+    write_dataset(bare.path());
+    let data = Dataset::open(bare.path(), S).unwrap();
+    let cfg = GanConfig {
+        lambda_paired: 1.0,
+        ..tiny()
+    };
+    let err = Trainer::new(cfg, data, dev()).err().unwrap().to_string();
+    assert!(err.contains("pairedB") && err.contains("trainA"), "{err}");
 }

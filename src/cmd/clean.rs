@@ -17,8 +17,13 @@ pub struct Args {
     out: PathBuf,
     /// Run the generator over overlapping model-size tiles at native resolution instead of
     /// squeezing the whole map to the model size.
-    #[arg(long)]
+    #[arg(long, conflicts_with = "resize")]
     tiled: bool,
+    /// Squeeze the whole map to the model size and back (the paper's pipeline). Without
+    /// --tiled or --resize the generator's own mode is used (tiled for a model trained on
+    /// native tiles).
+    #[arg(long)]
+    resize: bool,
     /// Tile overlap as a fraction of the tile side (with --tiled).
     #[arg(long, default_value_t = 0.5)]
     overlap: f64,
@@ -49,12 +54,15 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let dev = gan::default_device();
     let cleaner = gan::Cleaner::load(&args.model, &dev)
         .with_context(|| format!("loading generator {}", args.model.display()))?;
+    let mode = if args.tiled {
+        Mode::Tiled
+    } else if args.resize {
+        Mode::Resize
+    } else {
+        cleaner.default_mode()
+    };
     let opts = CleanOptions {
-        mode: if args.tiled {
-            Mode::Tiled
-        } else {
-            Mode::Resize
-        },
+        mode,
         thresholds: map.thresholds,
         floating_max_equal: (!args.no_floating_removal).then_some(args.floating_max_equal),
         overlap: args.overlap,
@@ -75,7 +83,11 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         cleaned.width(),
         cleaned.height(),
         cleaned.resolution(),
-        if args.tiled { "tiled" } else { "resize" },
+        if mode == Mode::Tiled {
+            "tiled"
+        } else {
+            "resize"
+        },
         t0.elapsed().as_secs_f64(),
         args.out.display(),
         img.display()

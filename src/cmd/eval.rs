@@ -43,8 +43,13 @@ pub struct Args {
     #[arg(long, default_value_t = 8)]
     grid: usize,
     /// Run the generator over tiles at native resolution instead of resizing (as `clean --tiled`).
-    #[arg(long)]
+    #[arg(long, conflicts_with = "resize")]
     tiled: bool,
+    /// Squeeze the whole map to the model size and back (the paper's pipeline). Without
+    /// --tiled or --resize the generator's own mode is used (tiled for a model trained on
+    /// native tiles).
+    #[arg(long)]
+    resize: bool,
 }
 
 pub fn run(args: Args) -> anyhow::Result<()> {
@@ -74,8 +79,10 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             options: CleanOptions {
                 mode: if args.tiled {
                     Mode::Tiled
-                } else {
+                } else if args.resize {
                     Mode::Resize
+                } else {
+                    c.default_mode()
                 },
                 ..CleanOptions::default()
             },
