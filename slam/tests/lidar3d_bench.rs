@@ -139,7 +139,9 @@ fn bench_kitti_frames() {
     let frames: Vec<Vec<[f32; 3]>> = (0..4)
         .map(|i| read_cloud(&dir.join(format!("{i:06}.bin"))).expect("kitti frame"))
         .collect();
-    let mut odo = Odometry::new(OdometryConfig::default());
+    let cfg = default_cfg();
+    let guess = cfg.s2s_guess;
+    let mut odo = Odometry::new(cfg);
     let mut poses = Vec::new();
     let mut times = Vec::new();
     for f in &frames {
@@ -173,7 +175,7 @@ fn bench_kitti_frames() {
     };
     let rel: Vec<Isometry3<f64>> = poses.windows(2).map(|w| w[0].inverse() * w[1]).collect();
     println!(
-        "BENCH {{\"name\":\"kitti_frames\",\"dlo_rel\":{},\"s2s_rel\":{},\"dlo_ms\":{:?}}}",
+        "BENCH {{\"name\":\"kitti_frames\",\"s2s_guess\":\"{guess:?}\",\"dlo_rel\":{},\"s2s_rel\":{},\"dlo_ms\":{:?}}}",
         fmt(&rel),
         fmt(&s2s),
         times
@@ -216,8 +218,26 @@ fn bench_vlp16_odometry() {
         },
     ];
     let w = World3::from_polygon(&poly, 2.7, boxes).expect("world");
-    let wp = [[2.0, 2.0], [9.5, 2.0], [9.5, 3.2], [4.5, 3.2], [4.5, 8.0]];
-    run_vlp16("vlp16_odometry", &w, &wp, 0.5f64.to_radians());
+    run_vlp16(
+        "vlp16_odometry",
+        &w,
+        &FLAT_WAYPOINTS,
+        0.5f64.to_radians(),
+        default_cfg(),
+    );
+}
+
+const FLAT_WAYPOINTS: [[f64; 2]; 5] = [[2.0, 2.0], [9.5, 2.0], [9.5, 3.2], [4.5, 3.2], [4.5, 8.0]];
+
+/// The configuration the VLP-16 benches run: DLO defaults, `GANSLAM_S2S_GUESS=identity` or
+/// `constant_velocity` overriding the S2S guess (to compare the two on the same binary).
+fn default_cfg() -> OdometryConfig {
+    let mut cfg = OdometryConfig::default();
+    if let Ok(g) = std::env::var("GANSLAM_S2S_GUESS") {
+        cfg.s2s_guess = serde_json::from_value(serde_json::Value::String(g.clone()))
+            .unwrap_or_else(|e| panic!("GANSLAM_S2S_GUESS={g}: {e}"));
+    }
+    cfg
 }
 
 /// The size: a VLP-16 in a 48 × 36 m L-shaped hall (9 m high, rack rows and pillars)
@@ -226,7 +246,13 @@ fn bench_vlp16_odometry() {
 #[ignore]
 fn bench_vlp16_odometry_large() {
     let (w, wp) = hall();
-    run_vlp16("vlp16_odometry_large", &w, &wp, 0.5f64.to_radians());
+    run_vlp16(
+        "vlp16_odometry_large",
+        &w,
+        &wp,
+        0.5f64.to_radians(),
+        default_cfg(),
+    );
 }
 
 /// The large-hall world and its waypoints.
@@ -323,7 +349,7 @@ fn micro_hall_stages() {
     );
 }
 
-fn run_vlp16(name: &str, w: &World3, wp: &[[f64; 2]], tilt: f64) {
+fn run_vlp16(name: &str, w: &World3, wp: &[[f64; 2]], tilt: f64, cfg: OdometryConfig) {
     let truth = waypoint_trajectory(wp, 0.8, 0.1, 0.1, tilt, 2);
     let clouds = simulate(
         w,
@@ -334,7 +360,8 @@ fn run_vlp16(name: &str, w: &World3, wp: &[[f64; 2]], tilt: f64) {
         },
     )
     .expect("sim");
-    let mut odo = Odometry::new(OdometryConfig::default());
+    let guess = cfg.s2s_guess;
+    let mut odo = Odometry::new(cfg);
     let mut times = Vec::new();
     let mut npts = Vec::new();
     let mut se = 0.0;
@@ -368,7 +395,7 @@ fn run_vlp16(name: &str, w: &World3, wp: &[[f64; 2]], tilt: f64) {
     let n = times.len();
     let mean = times.iter().sum::<f64>() / n as f64;
     println!(
-        "BENCH {{\"name\":\"{name}\",\"scans\":{n},\"raw_points\":{},\"filtered_points_median\":{},\"ms_median\":{:.3},\"ms_mean\":{mean:.3},\"ms_p90\":{:.3},\"cpu_ms_median\":{:.3},\"cpu_ms_mean\":{:.3},\"keyframes\":{},\"ate_m\":{:.6},\"s2s_iterations_mean\":{:.2},\"s2m_iterations_mean\":{:.2},\"stage_ms_mean\":{:?}}}",
+        "BENCH {{\"name\":\"{name}\",\"s2s_guess\":\"{guess:?}\",\"scans\":{n},\"raw_points\":{},\"filtered_points_median\":{},\"ms_median\":{:.3},\"ms_mean\":{mean:.3},\"ms_p90\":{:.3},\"cpu_ms_median\":{:.3},\"cpu_ms_mean\":{:.3},\"keyframes\":{},\"ate_m\":{:.6},\"s2s_iterations_mean\":{:.2},\"s2m_iterations_mean\":{:.2},\"stage_ms_mean\":{:?}}}",
         clouds[0].len(),
         median(npts),
         median(times.clone()),

@@ -144,3 +144,37 @@ fn filters_reduce_counts_as_dlo() {
     keys.dedup();
     assert_eq!(keys.len(), n);
 }
+
+/// A guess whose quaternion has drifted off the unit sphere (composing poses with their
+/// inverses, as the constant-velocity guess does, multiplies the norm error, see the README)
+/// must be read as the rotation it denotes, not as a rotation scaled by |q|²: the answer is the
+/// truth and its quaternion is unit.
+#[test]
+fn non_unit_guess_quaternion_is_normalised() {
+    let target_pts = scene(5, 6000);
+    let target_from_source = Isometry3::from_parts(
+        Translation3::new(0.10, 0.01, -0.002),
+        UnitQuaternion::from_euler_angles(0.004, -0.003, 0.01),
+    );
+    let source_pts = transform(&target_from_source.inverse(), &target_pts);
+    let target = CovCloud::new(target_pts, 20).unwrap();
+    let source = CovCloud::new(source_pts, 20).unwrap();
+    // Near the truth but 1 % off the unit sphere: as a rotation matrix it would shrink the
+    // cloud by 2 %, ≈ 10 cm at 5 m.
+    let drifted = UnitQuaternion::new_unchecked(
+        UnitQuaternion::from_euler_angles(0.0, 0.0, 0.012).into_inner() * 0.99,
+    );
+    let guess = Isometry3::from_parts(Translation3::new(0.09, 0.0, 0.0), drifted);
+    let params = GicpParams {
+        rotation_eps: 1e-7,
+        translation_eps: 1e-7,
+        max_iterations: 50,
+        ..GicpParams::default()
+    };
+    let r = align(&source, &target, &guess, &params);
+    let (et, er) = pose_error(&r.target_from_source, &target_from_source);
+    assert!(et < 1e-4, "translation error {et}");
+    assert!(er < 1e-4, "rotation error {er}");
+    let qn = r.target_from_source.rotation.quaternion().norm();
+    assert!((qn - 1.0).abs() < 1e-12, "|q| = {qn}");
+}

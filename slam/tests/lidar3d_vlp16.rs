@@ -4,6 +4,7 @@
 use nalgebra::Isometry3;
 use ogm::{GridMeta, LogOddsGrid, LogOddsParams, Pose2};
 use sim::vlp16::{Aabb, Vlp16Config, World3, simulate, waypoint_trajectory};
+use slam::lidar3d::odometry::S2sGuess;
 use slam::lidar3d::scan2d::{ScanParams, cloud_to_scan, level_rotation, project_pose};
 use slam::lidar3d::{Odometry, OdometryConfig};
 
@@ -45,6 +46,10 @@ struct Run {
 }
 
 fn run() -> Run {
+    run_with(OdometryConfig::default())
+}
+
+fn run_with(ocfg: OdometryConfig) -> Run {
     let w = world();
     let wp = [[2.0, 2.0], [9.5, 2.0], [9.5, 3.2], [4.5, 3.2], [4.5, 8.0]];
     // Gentle roll/pitch wobble (±1°) so the full 6-DoF problem is exercised.
@@ -57,7 +62,7 @@ fn run() -> Run {
         ..Default::default()
     };
     let clouds = simulate(&w, &truth, &cfg).unwrap();
-    let mut odo = Odometry::new(OdometryConfig::default());
+    let mut odo = Odometry::new(ocfg);
     let first = truth[0];
     let mut est = Vec::new();
     for c in &clouds {
@@ -67,6 +72,32 @@ fn run() -> Run {
         est.push(first * s.world_from_sensor);
     }
     Run { truth, est, clouds }
+}
+
+/// The constant-velocity S2S guess (previous pose⁻¹ · pose, composed every scan) used to diverge
+/// after ≈ 36 scans: the guess's quaternion norm error grew ×(1 + √2) per scan from rounding,
+/// until the non-unit rotation shrank the cloud by centimetres. Same bound as the identity guess,
+/// and every pose stays a rotation.
+#[test]
+fn vlp16_constant_velocity_guess_does_not_diverge() {
+    let r = run_with(OdometryConfig {
+        s2s_guess: S2sGuess::ConstantVelocity,
+        ..OdometryConfig::default()
+    });
+    let n = r.truth.len();
+    assert!(n > 40, "{n} scans: too few for the old divergence to show");
+    let mut se = 0.0;
+    let mut q_err: f64 = 0.0;
+    for (t, e) in r.truth.iter().zip(&r.est) {
+        se += (t.translation.vector - e.translation.vector).norm_squared();
+        q_err = q_err.max((e.rotation.quaternion().norm() - 1.0).abs());
+    }
+    let ate = (se / n as f64).sqrt();
+    eprintln!(
+        "VLP-16 synthetic, constant-velocity guess: {n} scans, ATE {ate:.4} m, max ||q| - 1| {q_err:.1e}"
+    );
+    assert!(ate < 0.05, "ATE {ate}");
+    assert!(q_err < 1e-12, "max ||q| - 1| = {q_err}");
 }
 
 #[test]

@@ -231,6 +231,19 @@ pub fn left_update(delta: &Vector6<f64>, t: &Isometry3<f64>) -> Isometry3<f64> {
     Isometry3::from_parts(Translation3::from(trans), rot)
 }
 
+/// `t` with its quaternion scaled back onto the unit sphere. nalgebra never renormalises a
+/// `UnitQuaternion` product and takes the inverse as the conjugate (|q⁻¹| = |q|, not 1/|q|), so
+/// `a⁻¹ · b` doubles the norm error instead of cancelling it; the constant-velocity guess, composed
+/// from such products every scan, grew it ×(1 + √2) per scan from rounding until the rotation
+/// matrix (scaled by |q|²) shrank the cloud by centimetres. Normalising where poses enter and leave
+/// a solve keeps the error at rounding level.
+pub fn renormalized(t: &Isometry3<f64>) -> Isometry3<f64> {
+    Isometry3::from_parts(
+        t.translation,
+        UnitQuaternion::new_normalize(t.rotation.into_inner()),
+    )
+}
+
 fn solve(h: &Matrix6<f64>, g: &Vector6<f64>) -> Option<Vector6<f64>> {
     if let Some(ch) = h.cholesky() {
         return Some(ch.solve(&(-g)));
@@ -245,7 +258,7 @@ pub fn align(
     target_from_source_guess: &Isometry3<f64>,
     params: &GicpParams,
 ) -> GicpResult {
-    let mut t = *target_from_source_guess;
+    let mut t = renormalized(target_from_source_guess);
     let max_d2 = params.max_correspondence_distance.powi(2);
     let mut corr = vec![
         Corr {
@@ -307,7 +320,7 @@ pub fn align(
         }
     }
     GicpResult {
-        target_from_source: t,
+        target_from_source: renormalized(&t),
         converged,
         iterations,
         num_inliers: last.n,

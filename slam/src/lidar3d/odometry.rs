@@ -14,7 +14,7 @@ use serde::{Deserialize, Serialize};
 use super::Point;
 use super::cov::{CovCloud, CovError};
 use super::filter::{crop_box, voxel_grid};
-use super::gicp::{GicpParams, align};
+use super::gicp::{GicpParams, align, renormalized};
 
 /// How the S2S stage is initialised.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
@@ -202,7 +202,7 @@ impl Odometry {
         stage(0, &mut stats);
         if filtered.len() < self.cfg.min_points.max(1) {
             // DLO drops the scan; keep the motion model running so the next one has a guess.
-            self.world_from_sensor *= self.last_delta;
+            self.world_from_sensor = renormalized(&(self.world_from_sensor * self.last_delta));
             stats.world_from_sensor = self.world_from_sensor;
             stats.seconds = t0.elapsed().as_secs_f64();
             return Ok(stats);
@@ -230,7 +230,7 @@ impl Odometry {
         };
         let s2s = align(&scan, &prev, &s2s_guess, &self.cfg.s2s);
         stats.s2s_iterations = s2s.iterations;
-        let guess = self.world_from_sensor * s2s.target_from_source;
+        let guess = renormalized(&(self.world_from_sensor * s2s.target_from_source));
         stage(2, &mut stats);
 
         stats.submap_rebuilt = self.build_submap(&guess)?;
@@ -245,7 +245,8 @@ impl Odometry {
             None => guess,
         };
         stage(4, &mut stats);
-        self.last_delta = self.world_from_sensor.inverse() * world_from_sensor;
+        // Renormalised: see `gicp::renormalized` (this product is where the norm error doubled).
+        self.last_delta = renormalized(&(self.world_from_sensor.inverse() * world_from_sensor));
         self.world_from_sensor = world_from_sensor;
         stats.new_keyframe = self.update_keyframes(&scan)?;
         stage(5, &mut stats);
