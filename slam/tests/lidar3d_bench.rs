@@ -339,13 +339,33 @@ fn micro_hall_stages() {
         iters.store(it, std::sync::atomic::Ordering::Relaxed);
         t.seconds()
     });
+    // The same pairs from the constant-velocity guess: each pair starts from the previous
+    // pair's answer (S2S only, so the guess does not depend on S2M).
+    let iters_cv = std::sync::atomic::AtomicUsize::new(0);
+    let t_s2s_cv = best(&|| {
+        let t = Clock::start();
+        let mut it = 0;
+        let mut guess = Isometry3::identity();
+        for p in scans.windows(2) {
+            let r = align(&p[1], &p[0], &guess, &cfg.s2s);
+            it += r.iterations;
+            guess = r.target_from_source;
+        }
+        iters_cv.store(it, std::sync::atomic::Ordering::Relaxed);
+        t.seconds()
+    });
     let n = filtered.len() as f64;
+    let per_pair = |v: &std::sync::atomic::AtomicUsize| {
+        v.load(std::sync::atomic::Ordering::Relaxed) as f64 / (n - 1.0)
+    };
     println!(
-        "BENCH {{\"name\":\"hall_stages\",\"points_mean\":{:.0},\"cov_ms\":{:.3},\"s2s_ms\":{:.3},\"s2s_iterations_mean\":{:.2}}}",
+        "BENCH {{\"name\":\"hall_stages\",\"points_mean\":{:.0},\"cov_ms\":{:.3},\"s2s_ms\":{:.3},\"s2s_iterations_mean\":{:.2},\"s2s_cv_ms\":{:.3},\"s2s_cv_iterations_mean\":{:.2}}}",
         filtered.iter().map(|f| f.len()).sum::<usize>() as f64 / n,
         t_cov * 1e3 / n,
         t_s2s * 1e3 / (n - 1.0),
-        iters.load(std::sync::atomic::Ordering::Relaxed) as f64 / (n - 1.0)
+        per_pair(&iters),
+        t_s2s_cv * 1e3 / (n - 1.0),
+        per_pair(&iters_cv)
     );
 }
 

@@ -74,30 +74,32 @@ fn run_with(ocfg: OdometryConfig) -> Run {
     Run { truth, est, clouds }
 }
 
-/// The constant-velocity S2S guess (previous pose⁻¹ · pose, composed every scan) used to diverge
-/// after ≈ 36 scans: the guess's quaternion norm error grew ×(1 + √2) per scan from rounding,
-/// until the non-unit rotation shrank the cloud by centimetres. Same bound as the identity guess,
-/// and every pose stays a rotation.
+/// Both S2S guesses on the same sweeps. The constant-velocity one (previous pose⁻¹ · pose,
+/// composed every scan) used to diverge after ≈ 36 scans: the guess's quaternion norm error grew
+/// ×(1 + √2) per scan from rounding, until the non-unit rotation shrank the cloud by centimetres.
+/// Same bound for both, and every pose stays a rotation.
 #[test]
-fn vlp16_constant_velocity_guess_does_not_diverge() {
-    let r = run_with(OdometryConfig {
-        s2s_guess: S2sGuess::ConstantVelocity,
-        ..OdometryConfig::default()
-    });
-    let n = r.truth.len();
-    assert!(n > 40, "{n} scans: too few for the old divergence to show");
-    let mut se = 0.0;
-    let mut q_err: f64 = 0.0;
-    for (t, e) in r.truth.iter().zip(&r.est) {
-        se += (t.translation.vector - e.translation.vector).norm_squared();
-        q_err = q_err.max((e.rotation.quaternion().norm() - 1.0).abs());
+fn vlp16_both_s2s_guesses_stay_accurate() {
+    for guess in [S2sGuess::Identity, S2sGuess::ConstantVelocity] {
+        let r = run_with(OdometryConfig {
+            s2s_guess: guess,
+            ..OdometryConfig::default()
+        });
+        let n = r.truth.len();
+        assert!(n > 40, "{n} scans: too few for the old divergence to show");
+        let mut se = 0.0;
+        let mut q_err: f64 = 0.0;
+        for (t, e) in r.truth.iter().zip(&r.est) {
+            se += (t.translation.vector - e.translation.vector).norm_squared();
+            q_err = q_err.max((e.rotation.quaternion().norm() - 1.0).abs());
+        }
+        let ate = (se / n as f64).sqrt();
+        eprintln!(
+            "VLP-16 synthetic, {guess:?} S2S guess: {n} scans, ATE {ate:.5} m, max ||q| - 1| {q_err:.1e}"
+        );
+        assert!(ate < 0.05, "{guess:?}: ATE {ate}");
+        assert!(q_err < 1e-12, "{guess:?}: max ||q| - 1| = {q_err}");
     }
-    let ate = (se / n as f64).sqrt();
-    eprintln!(
-        "VLP-16 synthetic, constant-velocity guess: {n} scans, ATE {ate:.4} m, max ||q| - 1| {q_err:.1e}"
-    );
-    assert!(ate < 0.05, "ATE {ate}");
-    assert!(q_err < 1e-12, "max ||q| - 1| = {q_err}");
 }
 
 #[test]

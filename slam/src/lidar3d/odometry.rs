@@ -22,12 +22,13 @@ use super::gicp::{GicpParams, align, renormalized};
 pub enum S2sGuess {
     /// DLO without IMU.
     Identity,
-    /// The previous scan's relative motion.
+    /// The previous scan's relative motion (the default: same accuracy as identity on every
+    /// bench, ≈ 15 % fewer S2S iterations; see the README).
     ConstantVelocity,
 }
 
 /// DLO settings. Defaults are DLO's shipped `cfg/params.yaml` / `cfg/dlo.yaml` values, not its
-/// C++ fallbacks (see the reference notes).
+/// C++ fallbacks (see the reference notes), except `s2s_guess` (DLO without IMU: identity).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct OdometryConfig {
@@ -79,7 +80,7 @@ impl Default for OdometryConfig {
                 max_correspondence_distance: 0.5,
                 ..base
             },
-            s2s_guess: S2sGuess::Identity,
+            s2s_guess: S2sGuess::ConstantVelocity,
             keyframe_thresh_d: 5.0,
             keyframe_thresh_r_deg: 45.0,
             adaptive: true,
