@@ -27,6 +27,11 @@ pub struct ModelConfig {
     /// Trained on native-resolution tiles (not on whole maps squeezed to `size`): `clean`
     /// then runs in tiled mode unless told otherwise.
     pub native_tiles: bool,
+    /// Input skip: the generator's output is `tanh(head + input_skip·input)` instead of
+    /// `tanh(head)` (0 = CUT). With 1 an untrained generator already returns its input after
+    /// rounding (tanh(±1) = ±0.76), so training learns corrections rather than having to
+    /// rebuild 1-cell walls through the 4× bottleneck first. Needs `input_nc == output_nc`.
+    pub input_skip: f64,
 }
 
 impl Default for ModelConfig {
@@ -41,6 +46,7 @@ impl Default for ModelConfig {
             size: 256,
             netf_nc: 256,
             native_tiles: false,
+            input_skip: 0.0,
         }
     }
 }
@@ -240,6 +246,15 @@ impl ModelConfig {
             return Err(format!(
                 "model.size: {} must be a multiple of 4 and at least 16",
                 self.size
+            ));
+        }
+        if !self.input_skip.is_finite() {
+            return Err("model.input_skip: must be a finite number".into());
+        }
+        if self.input_skip != 0.0 && self.input_nc != self.output_nc {
+            return Err(format!(
+                "model.input_skip: needs input_nc == output_nc (have {} and {})",
+                self.input_nc, self.output_nc
             ));
         }
         if self.n_layers_d == 0 {

@@ -245,6 +245,9 @@ pub struct Generator {
     up2: Conv2d,
     up2_n: InstanceNorm,
     head: Conv2d,
+    /// `model.input_skip`: the output is `tanh(head + input_skip·input)` (0 = CUT).
+    #[module(skip)]
+    input_skip: f64,
 }
 
 impl Generator {
@@ -266,6 +269,7 @@ impl Generator {
             up2: conv(2 * g, g, 3, 1, &i, dev),
             up2_n: inorm(g, dev),
             head: conv(g, cfg.output_nc, 7, 0, &i, dev),
+            input_skip: cfg.input_skip,
         }
     }
 
@@ -303,18 +307,32 @@ impl Generator {
 
     /// The translated image, in [-1, 1].
     pub fn forward(&self, x: Tensor<4>) -> Tensor<4> {
-        (0..self.n_layers()).fold(x, |x, i| self.layer(i, x))
+        self.forward_with_taps(x, &[]).0
+    }
+
+    /// The last layer (tanh), with the optional input skip added before it.
+    fn output(&self, h: Tensor<4>, input: Option<Tensor<4>>) -> Tensor<4> {
+        match input {
+            Some(x) => (h + x.mul_scalar(self.input_skip)).tanh(),
+            None => h.tanh(),
+        }
     }
 
     /// The full pass, also returning the outputs of `layers` (CUT's `forward(x, layers)`).
     pub fn forward_with_taps(&self, x: Tensor<4>, layers: &[usize]) -> (Tensor<4>, Vec<Tensor<4>>) {
         let mut feats = Vec::with_capacity(layers.len());
+        let input = (self.input_skip != 0.0).then(|| x.clone());
+        let last = self.n_layers() - 1;
         let mut x = x;
-        for i in 0..self.n_layers() {
+        for i in 0..last {
             x = self.layer(i, x);
             if layers.contains(&i) {
                 feats.push(x.clone());
             }
+        }
+        x = self.output(x, input);
+        if layers.contains(&last) {
+            feats.push(x.clone());
         }
         (x, feats)
     }

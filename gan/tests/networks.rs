@@ -155,3 +155,47 @@ fn blur_down_is_cut_downsample() {
     }
     let _ = row(&x);
 }
+
+#[test]
+fn input_skip_makes_a_fresh_generator_return_its_input() {
+    let cfg = ModelConfig {
+        ngf: 4,
+        n_blocks: 1,
+        size: 32,
+        input_skip: 1.0,
+        ..ModelConfig::default()
+    };
+    let d = dev();
+    d.seed(3);
+    let g = Generator::new(&cfg, InitType::Xavier, 0.02, &d);
+    // A trinary map: walls −1, free +1, unknown 0 in stripes.
+    let x: Vec<f32> = (0..32 * 32)
+        .map(|i| [(-1.0f32), 1.0, 0.0][(i / 7) % 3])
+        .collect();
+    let t = burn::tensor::Tensor::<4>::from_data(
+        burn::tensor::TensorData::new(x.clone(), [1, 1, 32, 32]),
+        &d,
+    );
+    let y: Vec<f32> = g.forward(t).into_data().try_into_vec_as::<f32>().unwrap();
+    let round = |v: f32| ogm::Cell::from_tensor(v);
+    assert!(x.iter().zip(&y).all(|(a, b)| round(*a) == round(*b)));
+    // Without the skip the same weights give CUT's output, which is not the input.
+    let plain = Generator::new(
+        &ModelConfig {
+            input_skip: 0.0,
+            ..cfg
+        },
+        InitType::Xavier,
+        0.02,
+        &d,
+    );
+    let y0: Vec<f32> = plain
+        .forward(burn::tensor::Tensor::<4>::from_data(
+            burn::tensor::TensorData::new(x.clone(), [1, 1, 32, 32]),
+            &d,
+        ))
+        .into_data()
+        .try_into_vec_as::<f32>()
+        .unwrap();
+    assert!(x.iter().zip(&y0).any(|(a, b)| round(*a) != round(*b)));
+}

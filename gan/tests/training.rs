@@ -67,6 +67,7 @@ fn tiny() -> GanConfig {
             size: S,
             netf_nc: 16,
             native_tiles: false,
+            input_skip: 0.0,
         },
         nce_layers: vec![0, 4, 8, 12],
         qs_layers: vec![3],
