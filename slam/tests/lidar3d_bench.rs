@@ -229,13 +229,19 @@ fn bench_vlp16_odometry() {
 
 const FLAT_WAYPOINTS: [[f64; 2]; 5] = [[2.0, 2.0], [9.5, 2.0], [9.5, 3.2], [4.5, 3.2], [4.5, 8.0]];
 
-/// The configuration the VLP-16 benches run: DLO defaults, `GANSLAM_S2S_GUESS=identity` or
-/// `constant_velocity` overriding the S2S guess (to compare the two on the same binary).
+/// The configuration the VLP-16 and KITTI benches run: the defaults, `GANSLAM_S2S_GUESS=identity`
+/// or `constant_velocity` overriding the S2S guess and `GANSLAM_SCAN_TO_SCAN=false` skipping S2S
+/// (to compare the variants on the same binary).
 fn default_cfg() -> OdometryConfig {
     let mut cfg = OdometryConfig::default();
     if let Ok(g) = std::env::var("GANSLAM_S2S_GUESS") {
         cfg.s2s_guess = serde_json::from_value(serde_json::Value::String(g.clone()))
             .unwrap_or_else(|e| panic!("GANSLAM_S2S_GUESS={g}: {e}"));
+    }
+    if let Ok(v) = std::env::var("GANSLAM_SCAN_TO_SCAN") {
+        cfg.scan_to_scan = v
+            .parse()
+            .unwrap_or_else(|e| panic!("GANSLAM_SCAN_TO_SCAN={v}: {e} (true or false)"));
     }
     cfg
 }
@@ -380,7 +386,7 @@ fn run_vlp16(name: &str, w: &World3, wp: &[[f64; 2]], tilt: f64, cfg: OdometryCo
         },
     )
     .expect("sim");
-    let guess = cfg.s2s_guess;
+    let (guess, s2s_on) = (cfg.s2s_guess, cfg.scan_to_scan);
     let mut odo = Odometry::new(cfg);
     let mut times = Vec::new();
     let mut npts = Vec::new();
@@ -415,7 +421,7 @@ fn run_vlp16(name: &str, w: &World3, wp: &[[f64; 2]], tilt: f64, cfg: OdometryCo
     let n = times.len();
     let mean = times.iter().sum::<f64>() / n as f64;
     println!(
-        "BENCH {{\"name\":\"{name}\",\"s2s_guess\":\"{guess:?}\",\"scans\":{n},\"raw_points\":{},\"filtered_points_median\":{},\"ms_median\":{:.3},\"ms_mean\":{mean:.3},\"ms_p90\":{:.3},\"cpu_ms_median\":{:.3},\"cpu_ms_mean\":{:.3},\"keyframes\":{},\"ate_m\":{:.6},\"s2s_iterations_mean\":{:.2},\"s2m_iterations_mean\":{:.2},\"stage_ms_mean\":{:?}}}",
+        "BENCH {{\"name\":\"{name}\",\"s2s_guess\":\"{guess:?}\",\"scan_to_scan\":{s2s_on},\"scans\":{n},\"raw_points\":{},\"filtered_points_median\":{},\"ms_median\":{:.3},\"ms_mean\":{mean:.3},\"ms_p90\":{:.3},\"cpu_ms_median\":{:.3},\"cpu_ms_mean\":{:.3},\"keyframes\":{},\"ate_m\":{:.6},\"s2s_iterations_mean\":{:.2},\"s2m_iterations_mean\":{:.2},\"stage_ms_mean\":{:?}}}",
         clouds[0].len(),
         median(npts),
         median(times.clone()),

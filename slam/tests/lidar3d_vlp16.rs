@@ -77,12 +77,18 @@ fn run_with(ocfg: OdometryConfig) -> Run {
 /// Both S2S guesses on the same sweeps. The constant-velocity one (previous pose⁻¹ · pose,
 /// composed every scan) used to diverge after ≈ 36 scans: the guess's quaternion norm error grew
 /// ×(1 + √2) per scan from rounding, until the non-unit rotation shrank the cloud by centimetres.
-/// Same bound for both, and every pose stays a rotation.
+/// Same bound for both, and for S2M straight from the constant-velocity guess (S2S skipped);
+/// every pose stays a rotation.
 #[test]
 fn vlp16_both_s2s_guesses_stay_accurate() {
-    for guess in [S2sGuess::Identity, S2sGuess::ConstantVelocity] {
+    for (guess, scan_to_scan) in [
+        (S2sGuess::Identity, true),
+        (S2sGuess::ConstantVelocity, true),
+        (S2sGuess::ConstantVelocity, false),
+    ] {
         let r = run_with(OdometryConfig {
             s2s_guess: guess,
+            scan_to_scan,
             ..OdometryConfig::default()
         });
         let n = r.truth.len();
@@ -95,10 +101,13 @@ fn vlp16_both_s2s_guesses_stay_accurate() {
         }
         let ate = (se / n as f64).sqrt();
         eprintln!(
-            "VLP-16 synthetic, {guess:?} S2S guess: {n} scans, ATE {ate:.5} m, max ||q| - 1| {q_err:.1e}"
+            "VLP-16 synthetic, {guess:?} guess, S2S {scan_to_scan}: {n} scans, ATE {ate:.5} m, max ||q| - 1| {q_err:.1e}"
         );
-        assert!(ate < 0.05, "{guess:?}: ATE {ate}");
-        assert!(q_err < 1e-12, "{guess:?}: max ||q| - 1| = {q_err}");
+        assert!(ate < 0.05, "{guess:?}, S2S {scan_to_scan}: ATE {ate}");
+        assert!(
+            q_err < 1e-12,
+            "{guess:?}, S2S {scan_to_scan}: max ||q| - 1| = {q_err}"
+        );
     }
 }
 

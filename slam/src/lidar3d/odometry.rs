@@ -2,7 +2,7 @@
 //!
 //! Per scan (`vectr-ucla/direct_lidar_odometry` `odom.cc`, see the README):
 //! crop + voxel → covariances (once, reused by S2S and S2M) → S2S against the previous scan
-//! (identity or constant-velocity guess) → guess = previous pose · S2S → submap (k nearest +
+//! (constant-velocity or identity guess; optional) → guess = previous pose · S2S → submap (k nearest +
 //! k nearest convex-hull keyframes), rebuilt only when its keyframe set changes → S2M → keyframe
 //! update with a spaciousness-adaptive distance threshold.
 
@@ -47,6 +47,11 @@ pub struct OdometryConfig {
     pub s2s: GicpParams,
     pub s2m: GicpParams,
     pub s2s_guess: S2sGuess,
+    /// Run S2S before S2M (DLO). `false`: S2M starts from the previous pose · the `s2s_guess`
+    /// motion and S2S is skipped, ≈ 20 % less CPU per scan; on the synthetic benches as accurate
+    /// or slightly better, but 9 % higher ATE on the end-to-end test's 0.5 m / 20° steps (see the
+    /// README), so DLO's two-stage default stays.
+    pub scan_to_scan: bool,
     /// Keyframe distance threshold (m; `keyframe/threshD`), overridden by `adaptive`.
     pub keyframe_thresh_d: f64,
     /// Keyframe rotation threshold (degrees; `keyframe/threshR`).
@@ -81,6 +86,7 @@ impl Default for OdometryConfig {
                 ..base
             },
             s2s_guess: S2sGuess::ConstantVelocity,
+            scan_to_scan: true,
             keyframe_thresh_d: 5.0,
             keyframe_thresh_r_deg: 45.0,
             adaptive: true,
@@ -229,9 +235,14 @@ impl Odometry {
             S2sGuess::Identity => Isometry3::identity(),
             S2sGuess::ConstantVelocity => self.last_delta,
         };
-        let s2s = align(&scan, &prev, &s2s_guess, &self.cfg.s2s);
-        stats.s2s_iterations = s2s.iterations;
-        let guess = renormalized(&(self.world_from_sensor * s2s.target_from_source));
+        let prev_from_curr = if self.cfg.scan_to_scan {
+            let s2s = align(&scan, &prev, &s2s_guess, &self.cfg.s2s);
+            stats.s2s_iterations = s2s.iterations;
+            s2s.target_from_source
+        } else {
+            s2s_guess
+        };
+        let guess = renormalized(&(self.world_from_sensor * prev_from_curr));
         stage(2, &mut stats);
 
         stats.submap_rebuilt = self.build_submap(&guess)?;
