@@ -94,8 +94,13 @@ pub struct GanConfig {
     pub lambda_paired: f64,
     /// Cells (Chebyshev) around the observed cells where the truth is the target.
     pub paired_radius: usize,
-    /// Loss weight of target wall cells relative to the others.
+    /// Loss weight of target wall cells relative to the others (with `paired_tolerance > 0`:
+    /// the weight of the wall recall term).
     pub paired_wall_weight: f64,
+    /// Wall tolerance in cells (0 = plain weighted L1). With 1, as the wall boundary F1: every
+    /// target wall asks for an output wall within 1 cell (a max-pooled recall term), and cells
+    /// next to a target wall cost ¼ in the L1, so a wall one cell off is not erased as wrong.
+    pub paired_tolerance: usize,
     /// Train only on erroneous maps with at least this fraction of known cells (native tiles
     /// of a partly explored plan are often all unknown; 0 = keep all).
     pub min_known: f64,
@@ -138,6 +143,7 @@ impl Default for GanConfig {
             lambda_paired: 0.0,
             paired_radius: 3,
             paired_wall_weight: 1.0,
+            paired_tolerance: 0,
             min_known: 0.0,
             nce_idt: true,
             lr: 2e-4,

@@ -252,12 +252,41 @@ pub fn paired_target(
     radius: usize,
     wall_weight: f32,
 ) -> (Vec<f32>, Vec<f32>) {
+    let p = paired_target_tolerant(a, truth, size, radius, wall_weight, 0);
+    (p.target, p.weight)
+}
+
+/// The supervised target with a wall tolerance (see [`paired_target`] for the masking).
+#[derive(Clone, Debug, PartialEq)]
+pub struct PairedTarget {
+    /// The truth near observed cells, unknown elsewhere.
+    pub target: Vec<f32>,
+    /// Per-cell L1 weights.
+    pub weight: Vec<f32>,
+    /// 1 on target walls, 0 elsewhere: with a tolerance, each of these asks for an output
+    /// wall within `tolerance` cells (the recall term), weighted by `wall_weight`.
+    pub walls: Vec<f32>,
+}
+
+/// [`paired_target`] with a wall tolerance of `tolerance` cells (Chebyshev), as the boundary
+/// F1 scores walls. With `tolerance > 0` the L1 weight of target walls is 1 and of the other
+/// cells within `tolerance` of a target wall ¼ (for the map's user a wall one cell off is
+/// nearly as good as on the spot); the walls themselves are asked for by the recall term on
+/// `walls`. With 0 it is the plain weighted L1 of [`paired_target`].
+pub fn paired_target_tolerant(
+    a: &[f32],
+    truth: &[f32],
+    size: usize,
+    radius: usize,
+    wall_weight: f32,
+    tolerance: usize,
+) -> PairedTarget {
     let known: Vec<bool> = a
         .iter()
         .map(|&v| Cell::from_tensor(v) != Cell::Unknown)
         .collect();
     // Separable dilation of the observed mask: rows, then columns.
-    let dilate = |m: &[bool], horizontal: bool| -> Vec<bool> {
+    let dilate = |m: &[bool], horizontal: bool, radius: usize| -> Vec<bool> {
         let mut out = vec![false; m.len()];
         for y in 0..size {
             for x in 0..size {
@@ -275,7 +304,7 @@ pub fn paired_target(
         }
         out
     };
-    let near = dilate(&dilate(&known, true), false);
+    let near = dilate(&dilate(&known, true, radius), false, radius);
     let target: Vec<f32> = truth
         .iter()
         .zip(&near)
@@ -287,11 +316,26 @@ pub fn paired_target(
             }
         })
         .collect();
-    let weight = target
-        .iter()
-        .map(|&t| if t < 0.0 { wall_weight } else { 1.0 })
-        .collect();
-    (target, weight)
+    let is_wall: Vec<bool> = target.iter().map(|&t| t < 0.0).collect();
+    let walls = is_wall.iter().map(|&w| w as u8 as f32).collect();
+    let weight = if tolerance == 0 {
+        is_wall
+            .iter()
+            .map(|&w| if w { wall_weight } else { 1.0 })
+            .collect()
+    } else {
+        let close = dilate(&dilate(&is_wall, true, tolerance), false, tolerance);
+        is_wall
+            .iter()
+            .zip(&close)
+            .map(|(&w, &c)| if !w && c { 0.25 } else { 1.0 })
+            .collect()
+    };
+    PairedTarget {
+        target,
+        weight,
+        walls,
+    }
 }
 
 /// Flip a square image horizontally and/or vertically.
@@ -366,5 +410,17 @@ mod paired_tests {
         assert_eq!((t[5], w[5]), (-1.0, 3.0));
         assert_eq!((t[6], w[6]), (0.0, 1.0), "x = 6 is 5 cells away");
         assert_eq!(known_fraction(&a), 1.0 / 64.0);
+
+        // With a 1-cell tolerance the target walls are in `walls` (the recall term), the cells
+        // next to them cost ¼ in the L1, and everything else 1.
+        let p = paired_target_tolerant(&a, &truth, s, 4, 3.0, 1);
+        assert_eq!((p.target[5], p.walls[5], p.weight[5]), (-1.0, 1.0, 1.0));
+        assert_eq!((p.walls[4], p.weight[4]), (0.0, 0.25));
+        assert_eq!((p.walls[3], p.weight[3]), (0.0, 1.0));
+        assert_eq!(
+            p.walls.iter().sum::<f32>(),
+            6.0,
+            "rows 0..=5 of the wall are in reach"
+        );
     }
 }

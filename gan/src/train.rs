@@ -18,6 +18,8 @@ use std::path::{Path, PathBuf};
 use burn::module::Module;
 use burn::optim::{AdamConfig, GradientsParams, ModuleOptimizer};
 use burn::store::ModuleRecord;
+use burn::tensor::module::max_pool2d;
+use burn::tensor::ops::MaxPoolOptions;
 use burn::tensor::{Bytes, Device, Int, Tensor, TensorData};
 use rand::seq::SliceRandom;
 use rand::{Rng, SeedableRng};
@@ -25,7 +27,10 @@ use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
 use crate::config::{GanConfig, ModelConfig, QsMode};
-use crate::data::{Dataset, MapScore, encode_png, flip, known_fraction, paired_target, score};
+use crate::data::{
+    Dataset, MapScore, PairedTarget, encode_png, flip, known_fraction, paired_target_tolerant,
+    score,
+};
 use crate::nce::{Anchors, PatchSampleF, patch_nce_loss, qs_attention, sample_patch_ids};
 use crate::nets::{Discriminator, Generator};
 use crate::{GanError, write_atomic};
@@ -192,8 +197,7 @@ impl Trainer {
 
     /// The (A, B) pair of iteration `iter`: A in a seeded per-epoch order, B uniform, flips;
     /// with a paired term also A's supervised target and weights, flipped as A.
-    #[allow(clippy::type_complexity)]
-    fn sample(&self, iter: u64) -> (Vec<f32>, Vec<f32>, Option<(Vec<f32>, Vec<f32>)>, ChaCha8Rng) {
+    fn sample(&self, iter: u64) -> (Vec<f32>, Vec<f32>, Option<PairedTarget>, ChaCha8Rng) {
         let ipe = self.iters_per_epoch();
         let epoch = iter / ipe;
         let mut order: Vec<u64> = (0..ipe).collect();
@@ -207,12 +211,13 @@ impl Trainer {
         let mut a = self.data.train_a[a_i].data.clone();
         let mut b = self.data.train_b[b_i].data.clone();
         let mut t = match self.data.train_pairs.get(a_i) {
-            Some(Some(truth)) if self.cfg.lambda_paired > 0.0 => Some(paired_target(
+            Some(Some(truth)) if self.cfg.lambda_paired > 0.0 => Some(paired_target_tolerant(
                 &a,
                 &truth.data,
                 s,
                 self.cfg.paired_radius,
                 self.cfg.paired_wall_weight as f32,
+                self.cfg.paired_tolerance,
             )),
             _ => None,
         };
@@ -220,7 +225,11 @@ impl Trainer {
             let (ah, av, bh, bv) = (r.random(), r.random(), r.random(), r.random());
             a = flip(&a, s, ah, av);
             b = flip(&b, s, bh, bv);
-            t = t.map(|(t, w)| (flip(&t, s, ah, av), flip(&w, s, ah, av)));
+            t = t.map(|p| PairedTarget {
+                target: flip(&p.target, s, ah, av),
+                weight: flip(&p.weight, s, ah, av),
+                walls: flip(&p.walls, s, ah, av),
+            });
         }
         (a, b, t, r)
     }
@@ -308,14 +317,28 @@ impl Trainer {
         // One G pass gives the translation and the source NCE features.
         let (fake, feats_k) = self.g.forward_with_taps(real, &self.cfg.nce_layers);
         let fake_b = fake.clone().narrow(0, 0, 1);
-        let loss_paired = paired.map(|(t, w)| {
-            let t = self.image1(t);
-            let w = self.image1(w);
-            (fake_b.clone().narrow(1, 0, 1) - t)
-                .abs()
-                .mul(w)
-                .mean()
-                .mul_scalar(self.cfg.lambda_paired)
+        let loss_paired = paired.map(|p| {
+            let y = fake_b.clone().narrow(1, 0, 1);
+            let t = self.image1(p.target);
+            let w = self.image1(p.weight);
+            let mut l = (y.clone() - t).abs().mul(w).mean();
+            let tol = self.cfg.paired_tolerance;
+            if tol > 0 {
+                // Recall with tolerance: every target wall wants an output wall (membership
+                // max(−y, 0)) somewhere in its (2·tol+1)² neighbourhood.
+                let k = 2 * tol + 1;
+                let occ = y.neg().clamp_min(0.0);
+                let near = max_pool2d(
+                    occ,
+                    MaxPoolOptions::new([k, k])
+                        .with_stride([1, 1])
+                        .with_padding([tol, tol]),
+                );
+                let walls = self.image1(p.walls);
+                let missed = near.neg().add_scalar(1.0).mul(walls).mean();
+                l = l + missed.mul_scalar(self.cfg.paired_wall_weight);
+            }
+            l.mul_scalar(self.cfg.lambda_paired)
         });
 
         // D step: fake and real in one batch of 2 (instance norm and convs act per image, so

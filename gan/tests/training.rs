@@ -220,6 +220,24 @@ fn paired_term_is_trained_and_logged() {
         after.output.accuracy
     );
 
+    // The wall-tolerant variant (max-pooled recall term) trains too.
+    let cfg = GanConfig {
+        lambda_paired: 10.0,
+        paired_wall_weight: 4.0,
+        paired_tolerance: 1,
+        ..tiny()
+    };
+    let mut t = Trainer::new(cfg, data, dev()).unwrap();
+    let losses: Vec<_> = (0..120).map(|_| t.step()).collect();
+    let mean = |r: std::ops::Range<usize>| {
+        losses[r.clone()].iter().map(|l| l.paired).sum::<f32>() / r.len() as f32
+    };
+    let (p0, p1) = (mean(0..10), mean(110..120));
+    assert!(
+        p0 > 0.0 && p1 < 0.7 * p0,
+        "tolerant paired loss {p0} → {p1}"
+    );
+
     // Without pairs, a paired config is refused with a message naming the folder.
     let bare = tempfile::tempdir().unwrap();
     write_dataset(bare.path());
