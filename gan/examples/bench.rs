@@ -61,7 +61,11 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     }
     let threads = rayon::current_num_threads();
     for path in &configs {
-        let cfg = GanConfig::load(path)?;
+        let mut cfg = GanConfig::load(path)?;
+        // Times CUT's iteration, as the PyTorch script does: the paired term (one weighted L1
+        // on the output) needs true maps the random data has not, and is not in CUT.
+        cfg.lambda_paired = 0.0;
+        cfg.min_known = 0.0;
         let s = cfg.model.size;
         let dev = Device::flex().autodiff();
         let mut t = Trainer::new(cfg.clone(), random_data(s, 8, 1), dev)?;

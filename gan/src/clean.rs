@@ -31,9 +31,10 @@ pub struct CleanOptions {
     /// anything between → unknown.
     pub thresholds: Thresholds,
     /// Floating-cell removal: a known cell with at most this many equal 4-neighbours becomes
-    /// unknown. The paper uses 2, which also erases every 1-cell-thick wall (each wall cell has
-    /// exactly 2 equal neighbours) — and raycast maps at 5 cm have 1-cell walls — so the default
-    /// is 1 (isolated specks and stubs only); pass 2 for the paper's rule. `None` disables it.
+    /// unknown. Off by default (`None`): the paper's 2 erases every 1-cell-thick wall (each wall
+    /// cell has exactly 2 equal neighbours), and even 1 erases every diagonal 1-cell wall (its
+    /// cells touch only by corners) — on rotated 5 cm maps an identity generator behind it lost
+    /// a sixth of the wall F1 (0.293 → 0.240). `Some(2)` is the paper's rule.
     pub floating_max_equal: Option<usize>,
     /// Tile overlap as a fraction of the tile side (tiled mode).
     pub overlap: f64,
@@ -44,7 +45,7 @@ impl Default for CleanOptions {
         CleanOptions {
             mode: Mode::Resize,
             thresholds: Thresholds::default(),
-            floating_max_equal: Some(1),
+            floating_max_equal: None,
             overlap: 0.5,
         }
     }

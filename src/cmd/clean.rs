@@ -30,14 +30,11 @@ pub struct Args {
     /// Metres per pixel of a bare image input.
     #[arg(long, default_value_t = 0.05)]
     resolution: f64,
-    /// Floating-cell removal: known cells with at most this many equal 4-neighbours become
-    /// unknown before the generator. The paper's 2 also erases 1-cell-thick walls, so the
-    /// default is 1.
-    #[arg(long, default_value_t = 1)]
-    floating_max_equal: usize,
-    /// Skip floating-cell removal.
+    /// Floating-cell removal before the generator: known cells with at most this many equal
+    /// 4-neighbours become unknown (the paper: 2). Off by default: on 5 cm maps it erases
+    /// 1-cell walls, and with 1 still every diagonal one.
     #[arg(long)]
-    no_floating_removal: bool,
+    floating_max_equal: Option<usize>,
 }
 
 pub fn run(args: Args) -> anyhow::Result<()> {
@@ -64,7 +61,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let opts = CleanOptions {
         mode,
         thresholds: map.thresholds,
-        floating_max_equal: (!args.no_floating_removal).then_some(args.floating_max_equal),
+        floating_max_equal: args.floating_max_equal,
         overlap: args.overlap,
     };
     // The confidence filter: probabilities (scale maps) against the thresholds; trinary maps

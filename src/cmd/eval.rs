@@ -50,6 +50,11 @@ pub struct Args {
     /// native tiles).
     #[arg(long)]
     resize: bool,
+    /// Floating-cell removal before the generator: known cells with at most this many equal
+    /// 4-neighbours become unknown (the paper: 2). Off by default: on 5 cm maps it erases
+    /// 1-cell walls, and with 1 still every diagonal one.
+    #[arg(long)]
+    floating_max_equal: Option<usize>,
 }
 
 pub fn run(args: Args) -> anyhow::Result<()> {
@@ -84,6 +89,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
                 } else {
                     c.default_mode()
                 },
+                floating_max_equal: args.floating_max_equal,
                 ..CleanOptions::default()
             },
             name: args
