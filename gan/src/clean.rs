@@ -38,6 +38,12 @@ pub struct CleanOptions {
     pub floating_max_equal: Option<usize>,
     /// Tile overlap as a fraction of the tile side (tiled mode).
     pub overlap: f64,
+    /// Keep the generator's output only within this many cells (Chebyshev) of a cell known in
+    /// the input; farther cells stay unknown. A cleaner should draw what the robot saw, not
+    /// rooms it never came near: unchecked, the generator paints free blobs into empty map
+    /// corners. 3 matches `paired_radius`, the reach the shipped model was trained on. `None`
+    /// keeps everything (the paper).
+    pub reach: Option<usize>,
 }
 
 impl Default for CleanOptions {
@@ -47,6 +53,7 @@ impl Default for CleanOptions {
             thresholds: Thresholds::default(),
             floating_max_equal: None,
             overlap: 0.5,
+            reach: Some(3),
         }
     }
 }
@@ -192,6 +199,17 @@ impl Cleaner {
             }
             Mode::Tiled => self.tiled(&img, w, h, opts.overlap),
         };
+        let out = match opts.reach {
+            Some(r) => {
+                let known: Vec<bool> = img.iter().map(|&v| v != 0.0).collect();
+                let near = crate::data::dilate_mask(&known, w, h, r);
+                out.iter()
+                    .zip(&near)
+                    .map(|(&v, &n)| if n { v } else { 0.0 })
+                    .collect()
+            }
+            None => out,
+        };
         image_to_grid(&out, grid)
     }
 
@@ -226,6 +244,12 @@ impl Cleaner {
                     for tx in 0..s.min(w - x0) {
                         tile[ty * s + tx] = img[(y0 + ty) * w + x0 + tx];
                     }
+                }
+                // Nothing observed in the tile: nothing to clean, and what the generator would
+                // paint there is not from the map. The blend takes the overlapping tiles; cells
+                // no other tile covers stay unknown.
+                if tile.iter().all(|&v| v == 0.0) {
+                    continue;
                 }
                 let out = self.translate(&tile);
                 for ty in 0..s.min(h - y0) {

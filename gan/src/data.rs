@@ -227,6 +227,39 @@ impl Dataset {
     }
 }
 
+/// Square (Chebyshev) dilation of a `w×h` mask (row-major) by `radius` cells, separable: rows,
+/// then columns, each as a running count over the window.
+pub fn dilate_mask(m: &[bool], w: usize, h: usize, radius: usize) -> Vec<bool> {
+    if radius == 0 || w == 0 || h == 0 {
+        return m.to_vec();
+    }
+    // One pass along a line of `n` cells read through `get`: out[c] = any(line[c−r..=c+r]).
+    let line = |n: usize, get: &dyn Fn(usize) -> bool, put: &mut dyn FnMut(usize, bool)| {
+        let mut count = 0usize;
+        for k in 0..radius.min(n) {
+            count += get(k) as usize;
+        }
+        for c in 0..n {
+            if c + radius < n {
+                count += get(c + radius) as usize;
+            }
+            if c > radius {
+                count -= get(c - radius - 1) as usize;
+            }
+            put(c, count > 0);
+        }
+    };
+    let mut rows = vec![false; m.len()];
+    for y in 0..h {
+        line(w, &|x| m[y * w + x], &mut |x, v| rows[y * w + x] = v);
+    }
+    let mut out = vec![false; m.len()];
+    for x in 0..w {
+        line(h, &|y| rows[y * w + x], &mut |y, v| out[y * w + x] = v);
+    }
+    out
+}
+
 /// Fraction of known (free or occupied) cells of an image in tensor values.
 pub fn known_fraction(data: &[f32]) -> f64 {
     if data.is_empty() {
@@ -285,26 +318,7 @@ pub fn paired_target_tolerant(
         .iter()
         .map(|&v| Cell::from_tensor(v) != Cell::Unknown)
         .collect();
-    // Separable dilation of the observed mask: rows, then columns.
-    let dilate = |m: &[bool], horizontal: bool, radius: usize| -> Vec<bool> {
-        let mut out = vec![false; m.len()];
-        for y in 0..size {
-            for x in 0..size {
-                let (c, lo_hi) = if horizontal { (x, y) } else { (y, x) };
-                let lo = c.saturating_sub(radius);
-                let hi = (c + radius).min(size - 1);
-                out[y * size + x] = (lo..=hi).any(|k| {
-                    if horizontal {
-                        m[lo_hi * size + k]
-                    } else {
-                        m[k * size + lo_hi]
-                    }
-                });
-            }
-        }
-        out
-    };
-    let near = dilate(&dilate(&known, true, radius), false, radius);
+    let near = dilate_mask(&known, size, size, radius);
     let target: Vec<f32> = truth
         .iter()
         .zip(&near)
@@ -324,7 +338,7 @@ pub fn paired_target_tolerant(
             .map(|&w| if w { wall_weight } else { 1.0 })
             .collect()
     } else {
-        let close = dilate(&dilate(&is_wall, true, tolerance), false, tolerance);
+        let close = dilate_mask(&is_wall, size, size, tolerance);
         is_wall
             .iter()
             .zip(&close)
@@ -422,5 +436,22 @@ mod paired_tests {
             6.0,
             "rows 0..=5 of the wall are in reach"
         );
+    }
+
+    #[test]
+    fn dilate_mask_is_the_chebyshev_ball() {
+        let (w, h) = (7, 5);
+        let mut m = vec![false; w * h];
+        m[2 * w + 1] = true; // (1, 2)
+        m[6] = true; // (6, 0)
+        let d = dilate_mask(&m, w, h, 2);
+        for y in 0..h {
+            for x in 0..w {
+                let near =
+                    |(px, py): (i64, i64)| (x as i64 - px).abs().max((y as i64 - py).abs()) <= 2;
+                assert_eq!(d[y * w + x], near((1, 2)) || near((6, 0)), "({x}, {y})");
+            }
+        }
+        assert_eq!(dilate_mask(&m, w, h, 0), m);
     }
 }

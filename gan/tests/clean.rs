@@ -125,3 +125,57 @@ fn missing_model_json_is_a_clear_error() {
         .to_string();
     assert!(err.contains("nothing.json"), "{err}");
 }
+
+#[test]
+fn output_far_from_observed_cells_stays_unknown() {
+    let dir = tempfile::tempdir().unwrap();
+    let c = cleaner(dir.path());
+    // A 100×80 map with one observed 8×8 room in a corner, unknown elsewhere.
+    let meta = GridMeta::new(100, 80, 0.05, Pose2::new(0.0, 0.0, 0.0));
+    let mut map = Grid::new(meta, Cell::Unknown);
+    for y in 2..10 {
+        for x in 2..10 {
+            let wall = x == 2 || y == 2 || x == 9 || y == 9;
+            map.set(x, y, if wall { Cell::Occupied } else { Cell::Free });
+        }
+    }
+    for mode in [Mode::Resize, Mode::Tiled] {
+        let reach = 3;
+        let out = c.clean_with(
+            &map,
+            &CleanOptions {
+                mode,
+                reach: Some(reach),
+                ..CleanOptions::default()
+            },
+        );
+        for y in 0..80usize {
+            for x in 0..100usize {
+                let d = (x.abs_diff(5))
+                    .saturating_sub(3)
+                    .max(y.abs_diff(5).saturating_sub(3));
+                if d > reach + 1 {
+                    assert_eq!(out.get(x, y), Some(&Cell::Unknown), "{mode:?} ({x}, {y})");
+                }
+            }
+        }
+        // Without the reach the random net paints somewhere far from the room.
+        let free = c.clean_with(
+            &map,
+            &CleanOptions {
+                mode,
+                reach: None,
+                ..CleanOptions::default()
+            },
+        );
+        let far_known = (0..80usize)
+            .flat_map(|y| (0..100usize).map(move |x| (x, y)))
+            .filter(|&(x, y)| x > 20 || y > 20)
+            .filter(|&(x, y)| free.get(x, y) != Some(&Cell::Unknown))
+            .count();
+        assert!(
+            mode == Mode::Tiled || far_known > 0,
+            "{mode:?}: {far_known}"
+        );
+    }
+}

@@ -55,6 +55,13 @@ pub struct Args {
     /// 1-cell walls, and with 1 still every diagonal one.
     #[arg(long)]
     floating_max_equal: Option<usize>,
+    /// Keep the generator's output only within N cells of a cell known in the input (farther
+    /// cells stay unknown).
+    #[arg(long, default_value_t = 3)]
+    reach: usize,
+    /// Keep the generator's output everywhere, also far from anything observed (the paper).
+    #[arg(long)]
+    no_reach: bool,
 }
 
 pub fn run(args: Args) -> anyhow::Result<()> {
@@ -90,6 +97,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
                     c.default_mode()
                 },
                 floating_max_equal: args.floating_max_equal,
+                reach: (!args.no_reach).then_some(args.reach),
                 ..CleanOptions::default()
             },
             name: args
