@@ -176,7 +176,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             &"--split",
             &"all",
             &"--config",
-            &"configs/generate/gan-slam.json",
+            &"configs/generate/gan-slam-native256.json",
             &"--out",
             &data_dir,
             &"--limit",
