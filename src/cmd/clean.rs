@@ -15,6 +15,16 @@ pub struct Args {
     /// Output map_server YAML (the image is written beside it as `<stem>.pgm`).
     #[arg(long)]
     out: PathBuf,
+    #[command(flatten)]
+    clean: CleanFlags,
+    /// Metres per pixel of a bare image input.
+    #[arg(long, default_value_t = 0.05)]
+    resolution: f64,
+}
+
+/// How a generator meets a map: the options `clean` and `eval` share.
+#[derive(clap::Args)]
+pub struct CleanFlags {
     /// Run the generator over overlapping model-size tiles at native resolution instead of
     /// squeezing the whole map to the model size.
     #[arg(long, conflicts_with = "resize")]
@@ -27,9 +37,6 @@ pub struct Args {
     /// Tile overlap as a fraction of the tile side (with --tiled).
     #[arg(long, default_value_t = 0.5)]
     overlap: f64,
-    /// Metres per pixel of a bare image input.
-    #[arg(long, default_value_t = 0.05)]
-    resolution: f64,
     /// Floating-cell removal before the generator: known cells with at most this many equal
     /// 4-neighbours become unknown (the paper: 2). Off by default: on 5 cm maps it erases
     /// 1-cell walls, and with 1 still every diagonal one.
@@ -42,6 +49,26 @@ pub struct Args {
     /// Keep the generator's output everywhere, also far from anything observed (the paper).
     #[arg(long)]
     no_reach: bool,
+}
+
+impl CleanFlags {
+    /// The cleaning options for `cleaner` (its own mode unless --tiled or --resize).
+    pub fn options(&self, cleaner: &gan::Cleaner) -> CleanOptions {
+        let mode = if self.tiled {
+            Mode::Tiled
+        } else if self.resize {
+            Mode::Resize
+        } else {
+            cleaner.default_mode()
+        };
+        CleanOptions {
+            mode,
+            floating_max_equal: self.floating_max_equal,
+            reach: (!self.no_reach).then_some(self.reach),
+            overlap: self.overlap,
+            ..CleanOptions::default()
+        }
+    }
 }
 
 pub fn run(args: Args) -> anyhow::Result<()> {
@@ -58,20 +85,11 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let dev = gan::default_device();
     let cleaner = gan::Cleaner::load(&args.model, &dev)
         .with_context(|| format!("loading generator {}", args.model.display()))?;
-    let mode = if args.tiled {
-        Mode::Tiled
-    } else if args.resize {
-        Mode::Resize
-    } else {
-        cleaner.default_mode()
-    };
     let opts = CleanOptions {
-        mode,
         thresholds: map.thresholds,
-        floating_max_equal: args.floating_max_equal,
-        reach: (!args.no_reach).then_some(args.reach),
-        overlap: args.overlap,
+        ..args.clean.options(&cleaner)
     };
+    let mode = opts.mode;
     // The confidence filter: probabilities (scale maps) against the thresholds; trinary maps
     // are already classified by map_server's rule on load.
     let t0 = std::time::Instant::now();

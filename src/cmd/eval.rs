@@ -3,7 +3,7 @@
 use std::path::PathBuf;
 
 use anyhow::Context;
-use gan::clean::{CleanOptions, Mode};
+
 use gan::fid::{EvalOptions, FidInception, HashWeights, PthWeights, Subject, run_eval};
 
 #[derive(clap::Args)]
@@ -42,26 +42,8 @@ pub struct Args {
     /// Samples per PNG grid.
     #[arg(long, default_value_t = 8)]
     grid: usize,
-    /// Run the generator over tiles at native resolution instead of resizing (as `clean --tiled`).
-    #[arg(long, conflicts_with = "resize")]
-    tiled: bool,
-    /// Squeeze the whole map to the model size and back (the paper's pipeline). Without
-    /// --tiled or --resize the generator's own mode is used (tiled for a model trained on
-    /// native tiles).
-    #[arg(long)]
-    resize: bool,
-    /// Floating-cell removal before the generator: known cells with at most this many equal
-    /// 4-neighbours become unknown (the paper: 2). Off by default: on 5 cm maps it erases
-    /// 1-cell walls, and with 1 still every diagonal one.
-    #[arg(long)]
-    floating_max_equal: Option<usize>,
-    /// Keep the generator's output only within N cells of a cell known in the input (farther
-    /// cells stay unknown).
-    #[arg(long, default_value_t = 3)]
-    reach: usize,
-    /// Keep the generator's output everywhere, also far from anything observed (the paper).
-    #[arg(long)]
-    no_reach: bool,
+    #[command(flatten)]
+    clean: super::clean::CleanFlags,
 }
 
 pub fn run(args: Args) -> anyhow::Result<()> {
@@ -88,18 +70,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let subject = match &cleaner {
         Some(c) => Subject::Model {
             cleaner: c,
-            options: CleanOptions {
-                mode: if args.tiled {
-                    Mode::Tiled
-                } else if args.resize {
-                    Mode::Resize
-                } else {
-                    c.default_mode()
-                },
-                floating_max_equal: args.floating_max_equal,
-                reach: (!args.no_reach).then_some(args.reach),
-                ..CleanOptions::default()
-            },
+            options: args.clean.options(c),
             name: args
                 .model
                 .as_ref()
