@@ -81,6 +81,15 @@ fn tiny() -> GanConfig {
     }
 }
 
+/// Mean of `f` over the first and over the last ten iterations.
+fn first_and_last_ten(
+    losses: &[gan::StepLosses],
+    f: impl Fn(&gan::StepLosses) -> f32,
+) -> (f32, f32) {
+    let mean = |ls: &[gan::StepLosses]| ls.iter().map(&f).sum::<f32>() / ls.len() as f32;
+    (mean(&losses[..10]), mean(&losses[losses.len() - 10..]))
+}
+
 fn dev() -> Device {
     Device::flex().autodiff()
 }
@@ -206,10 +215,7 @@ fn paired_term_is_trained_and_logged() {
     let mut t = Trainer::new(cfg, data.clone(), dev()).unwrap();
     let before = t.evaluate();
     let losses: Vec<_> = (0..120).map(|_| t.step()).collect();
-    let mean = |r: std::ops::Range<usize>| {
-        losses[r.clone()].iter().map(|l| l.paired).sum::<f32>() / r.len() as f32
-    };
-    let (p0, p1) = (mean(0..10), mean(110..120));
+    let (p0, p1) = first_and_last_ten(&losses, |l| l.paired);
     assert!(p0 > 0.0 && p1 < 0.7 * p0, "paired L1 {p0} → {p1}");
     // The held-out room gets closer to its truth than the untrained net's output.
     let after = t.evaluate();
@@ -229,10 +235,7 @@ fn paired_term_is_trained_and_logged() {
     };
     let mut t = Trainer::new(cfg, data, dev()).unwrap();
     let losses: Vec<_> = (0..120).map(|_| t.step()).collect();
-    let mean = |r: std::ops::Range<usize>| {
-        losses[r.clone()].iter().map(|l| l.paired).sum::<f32>() / r.len() as f32
-    };
-    let (p0, p1) = (mean(0..10), mean(110..120));
+    let (p0, p1) = first_and_last_ten(&losses, |l| l.paired);
     assert!(
         p0 > 0.0 && p1 < 0.7 * p0,
         "tolerant paired loss {p0} → {p1}"
