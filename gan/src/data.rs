@@ -272,24 +272,7 @@ pub fn known_fraction(data: &[f32]) -> f64 {
     known as f64 / data.len() as f64
 }
 
-/// The supervised target of an erroneous map `a` and its true map `truth` (square, side
-/// `size`): the truth on the cells within `radius` (Chebyshev) of a cell the robot observed,
-/// unknown elsewhere. Walls the robot never came near cannot be inferred from the map, so they
-/// are not asked for. Also returns the per-cell loss weights (`wall_weight` on target walls,
-/// 1 elsewhere): walls are a few percent of the cells, and an unweighted L1 would learn to
-/// drop any wall it is unsure of.
-pub fn paired_target(
-    a: &[f32],
-    truth: &[f32],
-    size: usize,
-    radius: usize,
-    wall_weight: f32,
-) -> (Vec<f32>, Vec<f32>) {
-    let p = paired_target_tolerant(a, truth, size, radius, wall_weight, 0);
-    (p.target, p.weight)
-}
-
-/// The supervised target with a wall tolerance (see [`paired_target`] for the masking).
+/// The supervised target of one training sample ([`paired_target`]).
 #[derive(Clone, Debug, PartialEq)]
 pub struct PairedTarget {
     /// The truth near observed cells, unknown elsewhere.
@@ -301,12 +284,18 @@ pub struct PairedTarget {
     pub walls: Vec<f32>,
 }
 
-/// [`paired_target`] with a wall tolerance of `tolerance` cells (Chebyshev), as the boundary
-/// F1 scores walls. With `tolerance > 0` the L1 weight of target walls is 1 and of the other
-/// cells within `tolerance` of a target wall ¼ (for the map's user a wall one cell off is
-/// nearly as good as on the spot); the walls themselves are asked for by the recall term on
-/// `walls`. With 0 it is the plain weighted L1 of [`paired_target`].
-pub fn paired_target_tolerant(
+/// The supervised target of an erroneous map `a` and its true map `truth` (square, side
+/// `size`): the truth on the cells within `radius` (Chebyshev) of a cell the robot observed,
+/// unknown elsewhere. Walls the robot never came near cannot be inferred from the map, so they
+/// are not asked for.
+///
+/// Loss weights: with `tolerance == 0` a plain weighted L1, `wall_weight` on target walls and 1
+/// elsewhere (walls are a few percent of the cells, and an unweighted L1 would learn to drop any
+/// wall it is unsure of). With a wall tolerance of `tolerance` cells, as the boundary F1 scores
+/// walls, the L1 weight of target walls is 1 and of the other cells within `tolerance` of a
+/// target wall ¼ (for the map's user a wall one cell off is nearly as good as on the spot); the
+/// walls themselves are asked for by the recall term on `walls`.
+pub fn paired_target(
     a: &[f32],
     truth: &[f32],
     size: usize,
@@ -410,7 +399,11 @@ mod paired_tests {
         let truth: Vec<f32> = (0..s * s)
             .map(|i| if i % s == 5 { -1.0 } else { 1.0 })
             .collect();
-        let (t, w) = paired_target(&a, &truth, s, 2, 3.0);
+        let PairedTarget {
+            target: t,
+            weight: w,
+            ..
+        } = paired_target(&a, &truth, s, 2, 3.0, 0);
         for y in 0..s {
             for x in 0..s {
                 let near = x <= 3 && y <= 3;
@@ -420,14 +413,18 @@ mod paired_tests {
             }
         }
         // Radius 4 reaches the wall column: those target cells are walls, weighted.
-        let (t, w) = paired_target(&a, &truth, s, 4, 3.0);
+        let PairedTarget {
+            target: t,
+            weight: w,
+            ..
+        } = paired_target(&a, &truth, s, 4, 3.0, 0);
         assert_eq!((t[5], w[5]), (-1.0, 3.0));
         assert_eq!((t[6], w[6]), (0.0, 1.0), "x = 6 is 5 cells away");
         assert_eq!(known_fraction(&a), 1.0 / 64.0);
 
         // With a 1-cell tolerance the target walls are in `walls` (the recall term), the cells
         // next to them cost ¼ in the L1, and everything else 1.
-        let p = paired_target_tolerant(&a, &truth, s, 4, 3.0, 1);
+        let p = paired_target(&a, &truth, s, 4, 3.0, 1);
         assert_eq!((p.target[5], p.walls[5], p.weight[5]), (-1.0, 1.0, 1.0));
         assert_eq!((p.walls[4], p.weight[4]), (0.0, 0.25));
         assert_eq!((p.walls[3], p.weight[3]), (0.0, 1.0));

@@ -28,8 +28,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::config::{GanConfig, ModelConfig, QsMode};
 use crate::data::{
-    Dataset, MapScore, PairedTarget, encode_png, flip, known_fraction, paired_target_tolerant,
-    score,
+    Dataset, MapScore, PairedTarget, encode_png, flip, known_fraction, paired_target, score,
 };
 use crate::nce::{Anchors, PatchSampleF, patch_nce_loss, qs_attention, sample_patch_ids};
 use crate::nets::{Discriminator, Generator};
@@ -170,11 +169,6 @@ impl Trainer {
         })
     }
 
-    /// Erroneous maps trained on (after `min_known` and the pairing requirement).
-    pub fn train_len(&self) -> usize {
-        self.a_index.len()
-    }
-
     pub fn iters_per_epoch(&self) -> u64 {
         self.a_index.len().max(self.data.train_b.len()) as u64
     }
@@ -211,7 +205,7 @@ impl Trainer {
         let mut a = self.data.train_a[a_i].data.clone();
         let mut b = self.data.train_b[b_i].data.clone();
         let mut t = match self.data.train_pairs.get(a_i) {
-            Some(Some(truth)) if self.cfg.lambda_paired > 0.0 => Some(paired_target_tolerant(
+            Some(Some(truth)) if self.cfg.lambda_paired > 0.0 => Some(paired_target(
                 &a,
                 &truth.data,
                 s,
