@@ -71,6 +71,17 @@ pub enum QsMode {
     Global,
 }
 
+/// The target of the supervised term (`paired_target`).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum PairedMode {
+    /// The true map near the observed cells ([`crate::data::paired_target`]).
+    Truth,
+    /// The erroneous map, corrected where the truth is unambiguous
+    /// ([`crate::data::registered_target`]).
+    Registered,
+}
+
 /// A full training preset.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -101,6 +112,16 @@ pub struct GanConfig {
     /// target wall asks for an output wall within 1 cell (a max-pooled recall term), and cells
     /// next to a target wall cost ¼ in the L1, so a wall one cell off is not erased as wrong.
     pub paired_tolerance: usize,
+    /// What the paired term asks for: the true map itself, or the erroneous map with the
+    /// corrections the truth makes unambiguous despite drift ([`crate::data::registered_target`]).
+    pub paired_target: PairedMode,
+    /// With `paired_target: "registered"`: how far (cells, Chebyshev) an observed wall may lie
+    /// from a true wall and still count as that wall (the drift tolerated); farther walls are
+    /// furniture, spurious returns or ghosts.
+    pub paired_margin: usize,
+    /// With `paired_target: "registered"`: loss weight multiplier of the cells the target
+    /// changes (furniture removed, holes filled, walls added).
+    pub paired_change_weight: f64,
     /// Train only on erroneous maps with at least this fraction of known cells (native tiles
     /// of a partly explored plan are often all unknown; 0 = keep all).
     pub min_known: f64,
@@ -144,6 +165,9 @@ impl Default for GanConfig {
             paired_radius: 3,
             paired_wall_weight: 1.0,
             paired_tolerance: 0,
+            paired_target: PairedMode::Truth,
+            paired_margin: 6,
+            paired_change_weight: 1.0,
             min_known: 0.0,
             nce_idt: true,
             lr: 2e-4,
@@ -222,6 +246,9 @@ impl GanConfig {
         }
         if !(self.paired_wall_weight > 0.0 && self.paired_wall_weight.is_finite()) {
             return Err("paired_wall_weight: must be a finite number > 0".into());
+        }
+        if !(self.paired_change_weight > 0.0 && self.paired_change_weight.is_finite()) {
+            return Err("paired_change_weight: must be a finite number > 0".into());
         }
         if !(0.0..1.0).contains(&self.min_known) {
             return Err("min_known: must be in [0, 1)".into());

@@ -319,6 +319,79 @@ pub fn paired_target(
             }
         })
         .collect();
+    weighted(target, size, wall_weight, tolerance)
+}
+
+/// The supervised target of an erroneous map `a` in its own frame: `a` with only the
+/// corrections the truth makes unambiguous despite the drift, which moves whole walls by
+/// cells and which no per-cell comparison with the truth can undo (a net trained towards the
+/// raw truth learns to drop the walls it cannot place).
+///
+/// With `near_wall` = within `margin` cells (Chebyshev) of a true wall, `plan` = within
+/// `margin` of a cell the truth knows, and `input_wall_near` = within `margin` of a wall of `a`:
+/// * a wall of `a` stays a wall near a true wall; elsewhere it is furniture, a spurious return
+///   or a ghost, and becomes free inside the plan (unknown outside it);
+/// * a free cell of `a` stays free inside the plan, and is unknown outside it (rays that left
+///   the building through glass or a doorway);
+/// * a true wall with no wall of `a` within `margin` is asked for where `a` is free or within
+///   `radius` of an observed cell (a wall seen through, or missed by, the laser);
+/// * an unknown cell of `a` within `radius` of an observed cell takes the truth if free (holes
+///   and the ragged rim of the observed area); everything else stays unknown.
+///
+/// Weights as [`paired_target`], times `change_weight` on the corrections of observed cells
+/// (removed furniture and ghosts, cut rays, walls seen through) and on added walls: they are a
+/// fraction of a percent of a tile, and at weight 1 keeping the input everywhere is nearly as
+/// cheap as learning them. Filled free holes and rims keep weight 1: weighted up, they teach
+/// the net to paint free space over everything near what was observed.
+#[allow(clippy::too_many_arguments)]
+pub fn registered_target(
+    a: &[f32],
+    truth: &[f32],
+    size: usize,
+    radius: usize,
+    margin: usize,
+    wall_weight: f32,
+    tolerance: usize,
+    change_weight: f32,
+) -> PairedTarget {
+    let ca: Vec<Cell> = a.iter().map(|&v| Cell::from_tensor(v)).collect();
+    let cb: Vec<Cell> = truth.iter().map(|&v| Cell::from_tensor(v)).collect();
+    let mask = |c: &[Cell], f: &dyn Fn(Cell) -> bool| c.iter().map(|&v| f(v)).collect::<Vec<_>>();
+    let known = mask(&ca, &|c| c != Cell::Unknown);
+    let near_obs = dilate_mask(&known, size, size, radius);
+    let near_wall = dilate_mask(&mask(&cb, &|c| c == Cell::Occupied), size, size, margin);
+    let plan = dilate_mask(&mask(&cb, &|c| c != Cell::Unknown), size, size, margin);
+    let input_wall_near = dilate_mask(&mask(&ca, &|c| c == Cell::Occupied), size, size, margin);
+    let target = (0..ca.len())
+        .map(|i| {
+            let cell = match (ca[i], cb[i]) {
+                (Cell::Occupied, _) if near_wall[i] => Cell::Occupied,
+                (Cell::Occupied, Cell::Free) if plan[i] => Cell::Free,
+                (Cell::Occupied, _) => Cell::Unknown,
+                (Cell::Free, Cell::Occupied) if !input_wall_near[i] => Cell::Occupied,
+                (Cell::Free, _) if plan[i] => Cell::Free,
+                (Cell::Free, _) => Cell::Unknown,
+                (Cell::Unknown, Cell::Free) if near_obs[i] => Cell::Free,
+                (Cell::Unknown, Cell::Occupied) if near_obs[i] && !input_wall_near[i] => {
+                    Cell::Occupied
+                }
+                (Cell::Unknown, _) => Cell::Unknown,
+            };
+            cell.to_tensor()
+        })
+        .collect();
+    let mut p = weighted(target, size, wall_weight, tolerance);
+    for ((w, &t), &c) in p.weight.iter_mut().zip(&p.target).zip(&ca) {
+        let t = Cell::from_tensor(t);
+        if t != c && (c != Cell::Unknown || t == Cell::Occupied) {
+            *w *= change_weight;
+        }
+    }
+    p
+}
+
+/// Loss weights and wall indicators of a target ([`paired_target`]).
+fn weighted(target: Vec<f32>, size: usize, wall_weight: f32, tolerance: usize) -> PairedTarget {
     let is_wall: Vec<bool> = target.iter().map(|&t| t < 0.0).collect();
     let walls = is_wall.iter().map(|&w| w as u8 as f32).collect();
     let weight = if tolerance == 0 {
@@ -433,6 +506,83 @@ mod paired_tests {
             6.0,
             "rows 0..=5 of the wall are in reach"
         );
+    }
+
+    #[test]
+    fn registered_target_corrects_only_what_the_truth_makes_unambiguous() {
+        // 20×20. Truth: free for x ≤ 12, a wall column at x = 13, outside the plan beyond.
+        let s = 20;
+        let at = |x: usize, y: usize| y * s + x;
+        let truth: Vec<f32> = (0..s * s)
+            .map(|i| match i % s {
+                0..=12 => 1.0,
+                13 => -1.0,
+                _ => 0.0,
+            })
+            .collect();
+        // The robot's map: free x ∈ 2..=10 (rows 2..=17), its wall drifted to x = 11 for rows
+        // 2..=8; rows 9..=17 look through a glass wall (free up to x = 17); furniture at
+        // (5, 5); a spurious return outside the building at (17, 3).
+        let mut a = vec![0.0f32; s * s];
+        for y in 2..=17 {
+            for x in 2..=10 {
+                a[at(x, y)] = 1.0;
+            }
+            if y <= 8 {
+                a[at(11, y)] = -1.0;
+            } else {
+                for x in 11..=17 {
+                    a[at(x, y)] = 1.0;
+                }
+            }
+        }
+        a[at(5, 5)] = -1.0;
+        a[at(17, 3)] = -1.0;
+        let p = registered_target(&a, &truth, s, 1, 2, 3.0, 0, 1.0);
+        let t = |x, y| Cell::from_tensor(p.target[at(x, y)]);
+        use Cell::{Free, Occupied, Unknown};
+        assert_eq!(
+            t(11, 5),
+            Occupied,
+            "a wall 2 cells off the true one is kept"
+        );
+        assert_eq!(t(13, 5), Unknown, "and not moved onto the true position");
+        assert_eq!(t(5, 5), Free, "furniture inside the plan is removed");
+        assert_eq!(t(17, 3), Unknown, "a return outside the plan is removed");
+        assert_eq!(t(13, 14), Occupied, "the wall seen through is asked for");
+        assert_eq!(t(13, 9), Free, "but not within 2 cells of an observed wall");
+        assert_eq!(
+            (t(15, 12), t(16, 12)),
+            (Free, Unknown),
+            "rays leaving the plan are cut"
+        );
+        assert_eq!(
+            (t(1, 5), t(0, 5)),
+            (Free, Unknown),
+            "free holes within reach are filled"
+        );
+        assert_eq!(
+            (t(13, 18), t(13, 19)),
+            (Occupied, Unknown),
+            "walls within reach"
+        );
+        assert_eq!(t(4, 10), Free);
+        assert_eq!(p.weight[at(11, 5)], 3.0);
+        assert_eq!(p.weight[at(5, 5)], 1.0);
+        // Corrections can weigh more: the removed furniture, a cut ray and added walls, not a
+        // kept wall or a filled hole.
+        let q = registered_target(&a, &truth, s, 1, 2, 3.0, 0, 5.0);
+        assert_eq!(q.weight[at(5, 5)], 5.0);
+        assert_eq!(q.weight[at(16, 12)], 5.0);
+        assert_eq!(q.weight[at(13, 14)], 15.0);
+        assert_eq!(q.weight[at(13, 18)], 15.0);
+        assert_eq!(q.weight[at(11, 5)], 3.0);
+        assert_eq!(q.weight[at(1, 5)], 1.0);
+        assert_eq!(q.target, p.target);
+        let walls = p.walls.iter().sum::<f32>();
+        // 7 kept drifted cells and rows 11..=18 of the true wall (rows 9 and 10 are within 2
+        // cells of the observed wall's end at (11, 8)).
+        assert_eq!(walls, 7.0 + 8.0);
     }
 
     #[test]

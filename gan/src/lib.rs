@@ -18,7 +18,7 @@ pub mod train;
 
 pub use burn::tensor::Device;
 pub use clean::{CleanOptions, Cleaner};
-pub use config::{GanConfig, InitType, ModelConfig, QsMode};
+pub use config::{GanConfig, InitType, ModelConfig, PairedMode, QsMode};
 pub use nce::PatchSampleF;
 pub use nets::{Discriminator, Generator};
 pub use train::{StepLosses, Trainer};

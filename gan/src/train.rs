@@ -26,9 +26,10 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
-use crate::config::{GanConfig, ModelConfig, QsMode};
+use crate::config::{GanConfig, ModelConfig, PairedMode, QsMode};
 use crate::data::{
-    Dataset, MapScore, PairedTarget, encode_png, flip, known_fraction, paired_target, score,
+    Dataset, MapScore, PairedTarget, encode_png, flip, known_fraction, paired_target,
+    registered_target, score,
 };
 use crate::nce::{Anchors, PatchSampleF, patch_nce_loss, qs_attention, sample_patch_ids};
 use crate::nets::{Discriminator, Generator};
@@ -205,14 +206,26 @@ impl Trainer {
         let mut a = self.data.train_a[a_i].data.clone();
         let mut b = self.data.train_b[b_i].data.clone();
         let mut t = match self.data.train_pairs.get(a_i) {
-            Some(Some(truth)) if self.cfg.lambda_paired > 0.0 => Some(paired_target(
-                &a,
-                &truth.data,
-                s,
-                self.cfg.paired_radius,
-                self.cfg.paired_wall_weight as f32,
-                self.cfg.paired_tolerance,
-            )),
+            Some(Some(truth)) if self.cfg.lambda_paired > 0.0 => {
+                let (r, w, tol) = (
+                    self.cfg.paired_radius,
+                    self.cfg.paired_wall_weight as f32,
+                    self.cfg.paired_tolerance,
+                );
+                Some(match self.cfg.paired_target {
+                    PairedMode::Truth => paired_target(&a, &truth.data, s, r, w, tol),
+                    PairedMode::Registered => registered_target(
+                        &a,
+                        &truth.data,
+                        s,
+                        r,
+                        self.cfg.paired_margin,
+                        w,
+                        tol,
+                        self.cfg.paired_change_weight as f32,
+                    ),
+                })
+            }
             _ => None,
         };
         if self.cfg.flip {
