@@ -70,3 +70,17 @@ impl Lidar3dConfig {
         serde_json::from_value(section).map_err(perr)
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A key left out of a `"s2s"`/`"s2m"` object takes `GicpParams::default()` (small_gicp's
+    /// values), not the odometry's DLO defaults, so the shipped preset must spell them out.
+    #[test]
+    fn shipped_preset_odometry_is_the_code_default() {
+        let preset = Path::new(env!("CARGO_MANIFEST_DIR")).join("../configs/slam/vlp16.json");
+        let cfg = Lidar3dConfig::load(&preset).expect("configs/slam/vlp16.json");
+        assert_eq!(cfg.odometry, OdometryConfig::default());
+    }
+}

@@ -7,7 +7,7 @@ use nalgebra::{Isometry3, Matrix3, Vector3};
 use rayon::prelude::*;
 
 use super::Point;
-use super::nngrid::{Lookup, NnGrid, TopK};
+use super::nngrid::{Lookup, NnGrid};
 
 /// Below this many neighbours a covariance is degenerate: identity is used (small_gicp).
 const MIN_NEIGHBOURS: usize = 5;
@@ -153,8 +153,10 @@ pub fn covariances(points: &[Point], tree: &Tree, k: usize) -> Vec<Matrix3<f64>>
     covariances_with(points, tree, None, k)
 }
 
-/// As [`covariances`], with the neighbours taken from the voxel hash where it can prove them
-/// exact (most points: cells hold ~20–30 points, k is 10–20) and from the tree otherwise.
+/// As [`covariances`], with the neighbours taken from the voxel hash `grid` (built over
+/// `points`, as [`CovCloud::new`] does) where it can prove them exact (most points: cells hold
+/// ~20–30 points, k is 10–20), cell by cell ([`NnGrid::self_knn`]), and from the tree otherwise.
+/// The neighbour lists, hence the covariances, are the same either way.
 pub fn covariances_with(
     points: &[Point],
     tree: &Tree,
@@ -163,25 +165,20 @@ pub fn covariances_with(
 ) -> Vec<Matrix3<f64>> {
     let k = k.max(1);
     let kk = NonZeroUsize::new(k).unwrap_or(NonZeroUsize::MIN);
-    points
-        .par_iter()
-        .with_min_len(256)
-        .map_init(
-            || TopK::new(k),
-            |top, p| {
-                if let Some(g) = grid
-                    && g.knn(p, top)
-                {
-                    return covariance_of(points, top.indices().iter().map(|&i| i as usize));
-                }
-                let nn = tree
-                    .query(p)
-                    .nearest_n::<SquaredEuclidean<f32>>(kk)
-                    .execute();
-                covariance_of(points, nn.iter().map(|r| r.item as usize))
-            },
-        )
-        .collect()
+    let from_tree = |p: &Point| {
+        let nn = tree
+            .query(p)
+            .nearest_n::<SquaredEuclidean<f32>>(kk)
+            .execute();
+        covariance_of(points, nn.iter().map(|r| r.item as usize))
+    };
+    match grid {
+        Some(g) => g.self_knn(k, |i, nn| match nn {
+            Some(nn) => covariance_of(points, nn.iter().map(|&j| j as usize)),
+            None => from_tree(&points[i]),
+        }),
+        None => points.par_iter().with_min_len(256).map(from_tree).collect(),
+    }
 }
 
 /// Plane-regularised sample covariance of the given neighbours (identity below

@@ -8,6 +8,8 @@
 //! (its nearest point is farther than the block's guaranteed radius) is left to the tree, so
 //! results are always the exact nearest neighbour.
 
+use rayon::prelude::*;
+
 use super::Point;
 use super::keymap::KeyMap;
 
@@ -27,12 +29,6 @@ fn cell_of(p: &Point, inv: f64) -> Option<[i64; 3]> {
         *ci = if (t as f64) > f { t - 1 } else { t };
     }
     Some(c)
-}
-
-/// Squared distance, summed in the same order everywhere so results stay bit-identical.
-#[inline(always)]
-fn dist2(p: &Point, q: &Point) -> f32 {
-    (p[0] - q[0]) * (p[0] - q[0]) + (p[1] - q[1]) * (p[1] - q[1]) + (p[2] - q[2]) * (p[2] - q[2])
 }
 
 fn pack(c: [i64; 3]) -> u64 {
@@ -115,6 +111,70 @@ impl TopK {
     }
 }
 
+/// Scratch for [`NnGrid::self_knn`]: one block's candidates (SoA), a query's distances to
+/// them, and its selected neighbours.
+#[derive(Default)]
+struct Block {
+    x: Vec<f32>,
+    y: Vec<f32>,
+    z: Vec<f32>,
+    i: Vec<u32>,
+    d: Vec<f32>,
+    sel: Vec<(f32, u32)>,
+    nn: Vec<u32>,
+}
+
+impl Block {
+    /// The `k` smallest of `d` into `nn` (as point indices, ascending, ties in candidate
+    /// order); returns the k-th squared distance, `None` with fewer than `k` candidates. A
+    /// radius holding at least `k` candidates is found by counting passes from `guess`
+    /// (updated for the next query), then only the candidates within it are sorted.
+    fn select(&mut self, k: usize, guess: &mut f32) -> Option<f32> {
+        if self.d.len() < k {
+            return None;
+        }
+        // A sum of 0/1 (not `filter().count()`) so the pass vectorises.
+        let count = |r2: f32| self.d.iter().map(|&v| (v <= r2) as u32).sum::<u32>() as usize;
+        let (mut lo, mut hi) = (0f32, f32::INFINITY);
+        let mut r2 = guess.max(f32::MIN_POSITIVE);
+        for _ in 0..12 {
+            let n = count(r2);
+            if n < k {
+                lo = r2;
+            } else {
+                hi = r2;
+                if n <= 2 * k {
+                    break;
+                }
+            }
+            r2 = if hi.is_finite() {
+                0.5 * (lo + hi)
+            } else {
+                2.0 * r2
+            };
+        }
+        // Branch-free compaction: every candidate is written, the cursor only moves past
+        // those within the radius.
+        self.sel.resize(self.d.len(), (0.0, 0));
+        let mut n = 0;
+        for (&v, &i) in self.d.iter().zip(&self.i) {
+            if let Some(slot) = self.sel.get_mut(n) {
+                *slot = (v, i);
+            }
+            n += (v <= hi) as usize;
+        }
+        self.sel.truncate(n);
+        // Stable: equal distances keep the candidate order, as `TopK` does.
+        self.sel.sort_by(|a, b| a.0.total_cmp(&b.0));
+        self.sel.truncate(k);
+        self.nn.clear();
+        self.nn.extend(self.sel.iter().map(|&(_, i)| i));
+        let kth = self.sel.last().map(|&(v, _)| v)?;
+        *guess = kth * 1.5;
+        Some(kth)
+    }
+}
+
 /// What the grid can say about a query.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum Lookup {
@@ -126,15 +186,23 @@ pub enum Lookup {
     Unknown,
 }
 
-/// Points bucketed by cell, each cell's points stored contiguously (CSR).
+/// Points bucketed by cell, each cell's points stored contiguously (CSR) as separate x, y, z
+/// arrays, so a cell's distances are computed in one loop the compiler vectorises.
 pub struct NnGrid {
     edge: f64,
     inv: f64,
     cell_of_key: KeyMap<u32>,
+    /// Cell coordinates per cell id.
+    coords: Vec<[i64; 3]>,
     start: Vec<u32>,
-    pts: Vec<Point>,
+    xs: Vec<f32>,
+    ys: Vec<f32>,
+    zs: Vec<f32>,
     idx: Vec<u32>,
 }
+
+/// Distances are computed this many at a time into a stack buffer.
+const BATCH: usize = 32;
 
 impl NnGrid {
     /// `None` when some point lies outside the key range (the tree then answers everything).
@@ -146,11 +214,13 @@ impl NnGrid {
         let mut cell_of_key: KeyMap<u32> = KeyMap::default();
         cell_of_key.reserve(points.len() / 2);
         let mut counts: Vec<u32> = Vec::new();
+        let mut coords: Vec<[i64; 3]> = Vec::new();
         let mut cell_idx = Vec::with_capacity(points.len());
         for p in points {
             let c = cell_of(p, inv)?;
             let id = *cell_of_key.entry(pack(c)).or_insert_with(|| {
                 counts.push(0);
+                coords.push(c);
                 (counts.len() - 1) as u32
             });
             counts[id as usize] += 1;
@@ -165,20 +235,30 @@ impl NnGrid {
             start.push(acc);
         }
         let mut fill: Vec<u32> = start[..counts.len()].to_vec();
-        let mut pts = vec![[0f32; 3]; points.len()];
+        let mut xyz = [
+            vec![0f32; points.len()],
+            vec![0f32; points.len()],
+            vec![0f32; points.len()],
+        ];
         let mut idx = vec![0u32; points.len()];
         for (i, (&id, p)) in cell_idx.iter().zip(points).enumerate() {
             let slot = fill[id as usize] as usize;
-            pts[slot] = *p;
+            for (axis, v) in xyz.iter_mut().zip(p) {
+                axis[slot] = *v;
+            }
             idx[slot] = i as u32;
             fill[id as usize] += 1;
         }
+        let [xs, ys, zs] = xyz;
         Some(NnGrid {
             edge,
             inv,
             cell_of_key,
+            coords,
             start,
-            pts,
+            xs,
+            ys,
+            zs,
             idx,
         })
     }
@@ -210,6 +290,18 @@ impl NnGrid {
         (gap, sure)
     }
 
+    /// [`Self::gaps`]'s second value alone: the squared radius of the ball around `q` that
+    /// lies inside its cell's 3×3×3 block.
+    #[inline]
+    fn sure_radius2(&self, q: &Point, c: [i64; 3]) -> f32 {
+        let mut m = f64::INFINITY;
+        for a in 0..3 {
+            let f = (q[a] as f64 - c[a] as f64 * self.edge).clamp(0.0, self.edge);
+            m = m.min(f).min(self.edge - f);
+        }
+        ((self.edge + m) * (self.edge + m) * (1.0 - 1e-5)) as f32
+    }
+
     /// The exact `k` nearest points to `q` (indices, any order) into `out`, or `false` when the
     /// block around `q` cannot prove them (the caller asks the tree). Cells are visited nearest
     /// first and skipped once their nearest face is beyond the current k-th distance.
@@ -229,35 +321,128 @@ impl NnGrid {
                 c[1] + dy as i64 - 1,
                 c[2] + dz as i64 - 1,
             ]);
-            let (pts, idx) = self.cell(key);
-            for (p, &i) in pts.iter().zip(idx) {
-                top.push(dist2(p, q), i);
+            let mut d = [0f32; BATCH];
+            let (mut a, b) = self.cell(key);
+            while a < b {
+                let n = self.distances(a, (b - a).min(BATCH), q, &mut d);
+                for (&dj, &i) in d[..n].iter().zip(&self.idx[a..a + n]) {
+                    top.push(dj, i);
+                }
+                a += n;
             }
         }
         top.is_full() && top.worst() <= sure
     }
 
-    /// The points of one cell and their indices in the input (empty for an empty cell).
+    /// For every stored point (in input order), `f(index, neighbours)` with the exact `k`
+    /// nearest stored points (itself included; ascending distance, ties in [`Self::knn`]'s
+    /// order, so the same list), or `None` where the 3×3×3 block around its cell cannot prove
+    /// them (the caller asks the tree). Works cell by cell: a block's candidates are gathered
+    /// once for all the points of its cell, and each query's distances to them are computed in
+    /// one vectorised pass instead of a per-candidate insertion into a sorted list.
+    pub fn self_knn<T: Send>(
+        &self,
+        k: usize,
+        f: impl Fn(usize, Option<&[u32]>) -> T + Sync,
+    ) -> Vec<T> {
+        let k = k.max(1);
+        let per_cell: Vec<Vec<(u32, T)>> = (0..self.coords.len())
+            .into_par_iter()
+            .with_min_len(8)
+            .map_init(Block::default, |b, id| self.cell_knn(id, k, b, &f))
+            .collect();
+        let mut out: Vec<Option<T>> = (0..self.idx.len()).map(|_| None).collect();
+        for (i, t) in per_cell.into_iter().flatten() {
+            if let Some(o) = out.get_mut(i as usize) {
+                *o = Some(t);
+            }
+        }
+        out.into_iter()
+            .enumerate()
+            .map(|(i, t)| t.unwrap_or_else(|| f(i, None)))
+            .collect()
+    }
+
+    fn cell_knn<T>(
+        &self,
+        id: usize,
+        k: usize,
+        b: &mut Block,
+        f: &impl Fn(usize, Option<&[u32]>) -> T,
+    ) -> Vec<(u32, T)> {
+        let c = self.coords[id];
+        b.x.clear();
+        b.y.clear();
+        b.z.clear();
+        b.i.clear();
+        // The same visiting order as `knn`, so ties resolve the same way.
+        for &[dx, dy, dz] in NEIGHBOURS.iter() {
+            let key = pack([
+                c[0] + dx as i64 - 1,
+                c[1] + dy as i64 - 1,
+                c[2] + dz as i64 - 1,
+            ]);
+            let (a, e) = self.cell(key);
+            b.x.extend_from_slice(&self.xs[a..e]);
+            b.y.extend_from_slice(&self.ys[a..e]);
+            b.z.extend_from_slice(&self.zs[a..e]);
+            b.i.extend_from_slice(&self.idx[a..e]);
+        }
+        let (a, e) = (self.start[id] as usize, self.start[id + 1] as usize);
+        // A first guess of the k-th squared distance; each query starts from its predecessor's.
+        let mut guess = (self.edge * self.edge * 0.25) as f32;
+        let mut out = Vec::with_capacity(e - a);
+        for slot in a..e {
+            let q = [self.xs[slot], self.ys[slot], self.zs[slot]];
+            let sure = self.sure_radius2(&q, c);
+            b.d.resize(b.x.len(), 0.0);
+            for (((o, &x), &y), &z) in b.d.iter_mut().zip(&b.x).zip(&b.y).zip(&b.z) {
+                let (dx, dy, dz) = (x - q[0], y - q[1], z - q[2]);
+                *o = dx * dx + dy * dy + dz * dz;
+            }
+            let found = b.select(k, &mut guess).filter(|&kth| kth <= sure);
+            let i = self.idx[slot];
+            out.push((i, f(i as usize, found.map(|_| &b.nn[..]))));
+        }
+        out
+    }
+
+    /// The slot range of one cell's points (empty for an empty cell).
     #[inline]
-    fn cell(&self, key: u64) -> (&[Point], &[u32]) {
+    fn cell(&self, key: u64) -> (usize, usize) {
         let Some(&id) = self.cell_of_key.get(&key) else {
-            return (&[], &[]);
+            return (0, 0);
         };
-        let (a, b) = (
+        (
             self.start[id as usize] as usize,
             self.start[id as usize + 1] as usize,
-        );
-        (&self.pts[a..b], &self.idx[a..b])
+        )
+    }
+
+    /// Squared distances from `q` to the `n ≤ BATCH` points from slot `a` into `out`, always
+    /// summed x, y, z in this order (so the same bits whichever search asks); returns `n`.
+    #[inline(always)]
+    fn distances(&self, a: usize, n: usize, q: &Point, out: &mut [f32; BATCH]) -> usize {
+        let (xs, ys, zs) = (&self.xs[a..a + n], &self.ys[a..a + n], &self.zs[a..a + n]);
+        for (((o, &x), &y), &z) in out.iter_mut().zip(xs).zip(ys).zip(zs) {
+            let (dx, dy, dz) = (x - q[0], y - q[1], z - q[2]);
+            *o = dx * dx + dy * dy + dz * dz;
+        }
+        n
     }
 
     #[inline]
     fn scan(&self, key: u64, q: &Point, best: &mut (f32, u32)) {
-        let (pts, idx) = self.cell(key);
-        for (p, &i) in pts.iter().zip(idx) {
-            let d = dist2(p, q);
-            if d < best.0 {
-                *best = (d, i);
+        let mut d = [0f32; BATCH];
+        let (mut a, b) = self.cell(key);
+        while a < b {
+            let n = self.distances(a, (b - a).min(BATCH), q, &mut d);
+            for (&dj, &i) in d[..n].iter().zip(&self.idx[a..a + n]) {
+                if dj < best.0 {
+                    *best = (dj, i);
+                }
             }
+            a += n;
         }
     }
 
@@ -356,6 +541,62 @@ mod tests {
             found > 1000 && unknown < 3000,
             "{found} found, {unknown} deferred"
         );
+    }
+
+    #[test]
+    fn self_knn_equals_per_query_knn_and_brute_force() {
+        let mut seed = 11u64;
+        let mut rnd = || {
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (seed >> 40) as f32 / (1u64 << 24) as f32
+        };
+        // Two voxelised walls, a sparse line (the tree must answer there) and duplicates
+        // (exact distance ties).
+        let mut pts = Vec::new();
+        for i in 0..40 {
+            for j in 0..12 {
+                let (u, v) = (i as f32 * 0.25, j as f32 * 0.25);
+                pts.push([u + 0.02 * rnd(), v, 0.03 * rnd()]);
+                pts.push([u, 0.03 * rnd(), v + 0.02 * rnd()]);
+            }
+        }
+        for i in 0..30 {
+            pts.push([i as f32 * 1.7, 5.0, 2.0]);
+        }
+        pts.extend_from_within(0..20);
+        let g = NnGrid::new(&pts, 0.7).unwrap();
+        for k in [1, 10, 20] {
+            let lists = g.self_knn(k, |i, nn| (i, nn.map(|n| n.to_vec())));
+            let mut top = TopK::new(k);
+            let mut proven = 0;
+            for (i, (idx, list)) in lists.iter().enumerate() {
+                assert_eq!(*idx, i, "results come back in input order");
+                let per_query = g.knn(&pts[i], &mut top).then(|| top.indices().to_vec());
+                assert_eq!(list, &per_query, "k {k}, point {i}: batched vs per-query");
+                if let Some(list) = list {
+                    proven += 1;
+                    let mut d: Vec<f32> = pts
+                        .iter()
+                        .map(|p| {
+                            (p[0] - pts[i][0]).powi(2)
+                                + (p[1] - pts[i][1]).powi(2)
+                                + (p[2] - pts[i][2]).powi(2)
+                        })
+                        .collect();
+                    let kth = list.last().map(|&j| d[j as usize]).unwrap();
+                    d.sort_by(f32::total_cmp);
+                    assert_eq!(kth, d[k - 1], "k {k}, point {i}: k-th distance");
+                }
+            }
+            // Each point is its own nearest; with more, the sparse line needs the tree.
+            let sparse_left = if k == 1 { 0 } else { 30 };
+            assert!(
+                proven > pts.len() / 2 && proven <= pts.len() - sparse_left,
+                "k {k}: {proven} proven"
+            );
+        }
     }
 
     #[test]

@@ -66,8 +66,13 @@ pub struct OdometryConfig {
 
 impl Default for OdometryConfig {
     fn default() -> Self {
+        // Convergence as DLO: its `transformationEpsilon` 0.01 m and NanoGICP's rotation
+        // epsilon 2e-3 (small_gicp's 1 mm / 0.1° cost ≈ 25 % more S2M iterations here for
+        // 0.06 mm of ATE on the hall bench).
         let base = GicpParams {
             max_iterations: 32,
+            rotation_eps: 2e-3,
+            translation_eps: 0.01,
             ..GicpParams::default()
         };
         OdometryConfig {
