@@ -28,6 +28,10 @@ pub struct CovCloud {
     pub points: Vec<Point>,
     pub tree: Tree,
     pub covs: Vec<Matrix3<f64>>,
+    /// Per covariance, the unit normal `n` with `C = I − (1 − ε) n nᵀ` (the zero vector for
+    /// `C = I`), or `None` if `C` is not of that form: GICP's Mahalanobis matrix then has a
+    /// closed form ([`plane_mahalanobis`]). Derived from `covs` by the constructors.
+    pub normals: Vec<Option<Vector3<f64>>>,
     /// Voxel hash for GICP's nearest-neighbour queries (the tree answers what it cannot).
     pub grid: Option<NnGrid>,
 }
@@ -50,11 +54,14 @@ impl CovCloud {
     pub fn new(points: Vec<Point>, k: usize) -> Result<Self, CovError> {
         let tree = build_tree(&points)?;
         let grid = build_grid(&points, &tree);
-        let covs = covariances_with(&points, &tree, grid.as_ref(), k);
+        let n = normals_with(&points, &tree, grid.as_ref(), k);
+        let covs = n.iter().map(plane_cov).collect();
+        let normals = n.into_iter().map(Some).collect();
         Ok(CovCloud {
             points,
             tree,
             covs,
+            normals,
             grid,
         })
     }
@@ -63,10 +70,12 @@ impl CovCloud {
     pub fn with_covs(points: Vec<Point>, covs: Vec<Matrix3<f64>>) -> Result<Self, CovError> {
         let tree = build_tree(&points)?;
         let grid = build_grid(&points, &tree);
+        let normals = covs.iter().map(plane_normal).collect();
         Ok(CovCloud {
             points,
             tree,
             covs,
+            normals,
             grid,
         })
     }
@@ -163,6 +172,20 @@ pub fn covariances_with(
     grid: Option<&NnGrid>,
     k: usize,
 ) -> Vec<Matrix3<f64>> {
+    normals_with(points, tree, grid, k)
+        .iter()
+        .map(plane_cov)
+        .collect()
+}
+
+/// The plane normal behind each of [`covariances_with`]'s covariances (zero where it is the
+/// identity): `covariances_with = normals_with` mapped through [`plane_cov`].
+pub fn normals_with(
+    points: &[Point],
+    tree: &Tree,
+    grid: Option<&NnGrid>,
+    k: usize,
+) -> Vec<Vector3<f64>> {
     let k = k.max(1);
     let kk = NonZeroUsize::new(k).unwrap_or(NonZeroUsize::MIN);
     let from_tree = |p: &Point| {
@@ -170,23 +193,28 @@ pub fn covariances_with(
             .query(p)
             .nearest_n::<SquaredEuclidean<f32>>(kk)
             .execute();
-        covariance_of(points, nn.iter().map(|r| r.item as usize))
+        normal_of(points, nn.iter().map(|r| r.item as usize))
     };
     match grid {
         Some(g) => g.self_knn(k, |i, nn| match nn {
-            Some(nn) => covariance_of(points, nn.iter().map(|&j| j as usize)),
+            Some(nn) => normal_of(points, nn.iter().map(|&j| j as usize)),
             None => from_tree(&points[i]),
         }),
         None => points.par_iter().with_min_len(256).map(from_tree).collect(),
     }
 }
 
-/// Plane-regularised sample covariance of the given neighbours (identity below
-/// `MIN_NEIGHBOURS`).
-fn covariance_of(points: &[Point], nn: impl ExactSizeIterator<Item = usize>) -> Matrix3<f64> {
+/// `I − (1 − ε) n nᵀ`: the plane covariance of normal `n` (the identity for `n = 0`).
+pub fn plane_cov(n: &Vector3<f64>) -> Matrix3<f64> {
+    Matrix3::identity() - (1.0 - PLANE_EPS) * n * n.transpose()
+}
+
+/// The normal of the plane-regularised sample covariance of the given neighbours (zero, i.e.
+/// an identity covariance, below `MIN_NEIGHBOURS`).
+fn normal_of(points: &[Point], nn: impl ExactSizeIterator<Item = usize>) -> Vector3<f64> {
     let n = nn.len();
     if n < MIN_NEIGHBOURS {
-        return Matrix3::identity();
+        return Vector3::zeros();
     }
     let mut sum = Vector3::zeros();
     let mut sum2 = Matrix3::zeros();
@@ -199,14 +227,46 @@ fn covariance_of(points: &[Point], nn: impl ExactSizeIterator<Item = usize>) -> 
     let n = n as f64;
     let mean = sum / n;
     let c = sum2 / n - mean * mean.transpose();
-    plane_regularise(&c)
+    smallest_eigenvector(&c)
 }
 
-/// `V diag(eps, 1, 1) Vᵀ` with V the eigenvectors of `c` (ascending eigenvalues), i.e.
-/// `I − (1 − eps) n nᵀ` with `n` the eigenvector of the smallest eigenvalue.
-pub fn plane_regularise(c: &Matrix3<f64>) -> Matrix3<f64> {
-    let n = smallest_eigenvector(c);
-    Matrix3::identity() - (1.0 - PLANE_EPS) * n * n.transpose()
+/// `n` with `c = I − (1 − ε) n nᵀ` (plane model, unit `n`; zero for `c = I`), read off the
+/// column of `I − c` with the largest diagonal; `None` when `c` is not of that form (to 1e-9).
+pub fn plane_normal(c: &Matrix3<f64>) -> Option<Vector3<f64>> {
+    let a = 1.0 - PLANE_EPS;
+    let d = Matrix3::identity() - c;
+    let k = (0..3).max_by(|&i, &j| d[(i, i)].total_cmp(&d[(j, j)]))?;
+    let n = if d[(k, k)] <= 1e-12 {
+        Vector3::zeros()
+    } else {
+        d.column(k) / (a * d[(k, k)]).sqrt()
+    };
+    let fits = (d - a * n * n.transpose()).abs().max() <= 1e-9
+        && (n.norm_squared() == 0.0 || (n.norm() - 1.0).abs() <= 1e-9);
+    fits.then_some(n)
+}
+
+/// `(C_b + C_a)⁻¹` for plane covariances `C = I − α n nᵀ` (α = 1 − ε) with normals `u`, `v`
+/// (unit, or zero for an identity covariance): `C_b + C_a = 2I − α U Uᵀ` with `U = [u v]`, so by
+/// Woodbury the inverse is `½ I + (α/4) U K Uᵀ`, `K = (I₂ − (α/2) UᵀU)⁻¹`, a 2×2 inverse instead
+/// of a general 3×3 one. `UᵀU`'s eigenvalues are ≤ 2, so `det K⁻¹ ≥ ε·(1 − α/2) > 0`.
+#[inline]
+pub fn plane_mahalanobis(u: &Vector3<f64>, v: &Vector3<f64>) -> Matrix3<f64> {
+    let h = 0.5 * (1.0 - PLANE_EPS);
+    let (p, q, s) = (1.0 - h * u.dot(u), -h * u.dot(v), 1.0 - h * v.dot(v));
+    let c = 0.5 * h / (p * s - q * q);
+    let (c11, c12, c22) = (c * s, -c * q, c * p);
+    let mut m = Matrix3::identity() * 0.5;
+    for i in 0..3 {
+        for j in i..3 {
+            let x = c11 * u[i] * u[j] + c12 * (u[i] * v[j] + v[i] * u[j]) + c22 * v[i] * v[j];
+            m[(i, j)] += x;
+            if i != j {
+                m[(j, i)] += x;
+            }
+        }
+    }
+    m
 }
 
 /// Unit eigenvector of the smallest eigenvalue of a symmetric positive semi-definite 3×3 matrix
@@ -315,6 +375,43 @@ mod tests {
         let t = Vector3::new(1.0, 0.0, 0.5).normalize();
         assert!(((t.transpose() * cov * t)[0] - 1.0).abs() < 1e-6);
         assert!((cov.determinant() - PLANE_EPS).abs() < 1e-9);
+    }
+
+    #[test]
+    fn plane_mahalanobis_is_the_inverse() {
+        let mut seed = 99u64;
+        let mut rnd = || {
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+        };
+        let plane = |n: &Vector3<f64>| Matrix3::identity() - (1.0 - PLANE_EPS) * n * n.transpose();
+        for i in 0..300 {
+            let u = Vector3::new(rnd(), rnd(), rnd()).normalize();
+            let w = Vector3::new(rnd(), rnd(), rnd()).normalize();
+            // Generic, nearly parallel (converged GICP: same surface), identity covariances.
+            let v = match i % 4 {
+                0 => w,
+                1 => (u + 1e-4 * w).normalize(),
+                2 => -u,
+                _ => Vector3::zeros(),
+            };
+            let (nu, nv) = (
+                plane_normal(&plane(&u)).unwrap(),
+                plane_normal(&plane(&v)).unwrap(),
+            );
+            assert!((nu.dot(&u).abs() - 1.0).abs() < 1e-9, "case {i}");
+            let want = (plane(&u) + plane(&v)).try_inverse().unwrap();
+            let got = plane_mahalanobis(&nu, &nv);
+            let rel = (got - want).abs().max() / want.abs().max();
+            assert!(rel < 1e-9, "case {i}: relative error {rel}");
+        }
+        assert_eq!(plane_normal(&Matrix3::identity()), Some(Vector3::zeros()));
+        assert_eq!(
+            plane_normal(&Matrix3::from_diagonal(&Vector3::new(1.0, 0.5, 0.2))),
+            None
+        );
     }
 
     #[test]

@@ -9,7 +9,7 @@ use nalgebra::{Isometry3, Matrix3, Matrix6, Translation3, UnitQuaternion, Vector
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
-use super::cov::CovCloud;
+use super::cov::{CovCloud, plane_mahalanobis};
 
 /// Registration settings. Defaults are small_gicp's (`registration_helper.hpp`,
 /// `optimizer.hpp`, `termination_criteria.hpp`).
@@ -134,10 +134,11 @@ fn linearize(
         .points
         .par_chunks(CHUNK)
         .zip(source.covs.par_chunks(CHUNK))
+        .zip(source.normals.par_chunks(CHUNK))
         .zip(corr.par_chunks_mut(CHUNK))
-        .map(|((pts, covs), cs)| {
+        .map(|(((pts, covs), normals), cs)| {
             let mut acc = Blocks::zero();
-            for ((a, ca), c) in pts.iter().zip(covs).zip(cs.iter_mut()) {
+            for (((a, ca), na), c) in pts.iter().zip(covs).zip(normals).zip(cs.iter_mut()) {
                 c.target = NO_MATCH;
                 let q = r * v64(a) + tr;
                 let qf = [q.x as f32, q.y as f32, q.z as f32];
@@ -151,8 +152,12 @@ fn linearize(
                 if e.norm_squared() > max_d2 {
                     continue;
                 }
-                let Some(m) = (cb + r * ca * rt_).try_inverse() else {
-                    continue;
+                let m = match (target.normals.get(j), na) {
+                    (Some(Some(nb)), Some(na)) => plane_mahalanobis(nb, &(r * na)),
+                    _ => match (cb + r * ca * rt_).try_inverse() {
+                        Some(m) => m,
+                        None => continue,
+                    },
                 };
                 c.target = j as u32;
                 c.m = m;
