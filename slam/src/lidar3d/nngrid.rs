@@ -143,7 +143,7 @@ impl Block {
                 lo = r2;
             } else {
                 hi = r2;
-                if n <= 2 * k {
+                if 2 * n <= 3 * k {
                     break;
                 }
             }
