@@ -357,6 +357,16 @@ fn null_vector(m: &Matrix3<f64>) -> Option<Vector3<f64>> {
 mod tests {
     use super::*;
 
+    /// Seeded uniform numbers in [-0.5, 0.5) (a 64-bit LCG's high bits).
+    fn centred(mut seed: u64) -> impl FnMut() -> f64 {
+        move || {
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+        }
+    }
+
     #[test]
     fn plane_covariance_has_normal_eigenvalue_eps() {
         // Points on the plane z = 0.5 x (normal ∝ (-0.5, 0, 1)).
@@ -379,13 +389,7 @@ mod tests {
 
     #[test]
     fn plane_mahalanobis_is_the_inverse() {
-        let mut seed = 99u64;
-        let mut rnd = || {
-            seed = seed
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5
-        };
+        let mut rnd = centred(99);
         let plane = |n: &Vector3<f64>| Matrix3::identity() - (1.0 - PLANE_EPS) * n * n.transpose();
         for i in 0..300 {
             let u = Vector3::new(rnd(), rnd(), rnd()).normalize();
@@ -416,13 +420,7 @@ mod tests {
 
     #[test]
     fn closed_form_eigenvector_matches_iterative_solver() {
-        let mut seed = 12345u64;
-        let mut rnd = || {
-            seed = seed
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5
-        };
+        let mut rnd = centred(12345);
         for i in 0..500 {
             let a = Matrix3::from_fn(|_, _| rnd());
             // Mix of generic, flat (plane-like) and nearly isotropic matrices.

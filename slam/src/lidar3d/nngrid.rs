@@ -492,15 +492,19 @@ impl NnGrid {
 mod tests {
     use super::*;
 
-    #[test]
-    fn matches_brute_force_or_defers() {
-        let mut seed = 7u64;
-        let mut rnd = || {
+    /// Seeded uniform numbers in [0, 1) (a 64-bit LCG's high bits).
+    fn uniform(mut seed: u64) -> impl FnMut() -> f32 {
+        move || {
             seed = seed
                 .wrapping_mul(6364136223846793005)
                 .wrapping_add(1442695040888963407);
             (seed >> 40) as f32 / (1u64 << 24) as f32
-        };
+        }
+    }
+
+    #[test]
+    fn matches_brute_force_or_defers() {
+        let mut rnd = uniform(7);
         // Two planes and a cluster, like a voxelised room corner.
         let mut pts = Vec::new();
         for _ in 0..2000 {
@@ -545,13 +549,7 @@ mod tests {
 
     #[test]
     fn self_knn_equals_per_query_knn_and_brute_force() {
-        let mut seed = 11u64;
-        let mut rnd = || {
-            seed = seed
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            (seed >> 40) as f32 / (1u64 << 24) as f32
-        };
+        let mut rnd = uniform(11);
         // Two voxelised walls, a sparse line (the tree must answer there) and duplicates
         // (exact distance ties).
         let mut pts = Vec::new();
