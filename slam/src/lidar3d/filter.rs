@@ -57,7 +57,14 @@ pub fn voxel_grid(points: &[Point], leaf: f64) -> Vec<Point> {
 /// 21 bits per axis: ±2^20 voxels, i.e. ±262 km at 0.25 m; farther points are clamped.
 fn voxel_key(p: &Point, inv: f64) -> u64 {
     const B: i64 = 1 << 20;
-    let k = |v: f32| ((v as f64 * inv).floor() as i64).clamp(-B, B - 1) + B;
+    let k = |v: f32| {
+        // floor() without the libm call (the baseline target has no SSE4.1 rounding); exact
+        // for |f| < 2^53, and the `as` cast saturates beyond, where the clamp applies anyway.
+        let f = v as f64 * inv;
+        let t = f as i64;
+        let fl = if (t as f64) > f { t - 1 } else { t };
+        fl.clamp(-B, B - 1) + B
+    };
     ((k(p[0]) as u64) << 42) | ((k(p[1]) as u64) << 21) | k(p[2]) as u64
 }
 
