@@ -338,11 +338,13 @@ pub fn paired_target(
 /// * an unknown cell of `a` within `radius` of an observed cell takes the truth if free (holes
 ///   and the ragged rim of the observed area); everything else stays unknown.
 ///
-/// Weights as [`paired_target`], times `change_weight` on the corrections of observed cells
-/// (removed furniture and ghosts, cut rays, walls seen through) and on added walls: they are a
-/// fraction of a percent of a tile, and at weight 1 keeping the input everywhere is nearly as
-/// cheap as learning them. Filled free holes and rims keep weight 1: weighted up, they teach
-/// the net to paint free space over everything near what was observed.
+/// Weights as [`paired_target`], times `change_weight` on the other corrections of observed
+/// cells (cut rays, walls seen through) and on added walls: they are a fraction of a percent
+/// of a tile, and at weight 1 keeping the input everywhere is nearly as cheap as learning them.
+/// A removed observed wall (furniture, ghost) weighs `wall_weight`, as a kept one: weighted
+/// up, the L1 optimum drops every wall whose fate is uncertain. Filled free holes and rims keep
+/// weight 1: weighted up, they teach the net to paint free space over everything near what was
+/// observed.
 #[allow(clippy::too_many_arguments)]
 pub fn registered_target(
     a: &[f32],
@@ -383,7 +385,11 @@ pub fn registered_target(
     let mut p = weighted(target, size, wall_weight, tolerance);
     for ((w, &t), &c) in p.weight.iter_mut().zip(&p.target).zip(&ca) {
         let t = Cell::from_tensor(t);
-        if t != c && (c != Cell::Unknown || t == Cell::Occupied) {
+        if c == Cell::Occupied && t != Cell::Occupied {
+            // Removing an observed wall weighs as much as keeping one, so the L1 optimum keeps
+            // a wall unless similar walls are mostly removed (weighted up, walls erode).
+            *w = wall_weight;
+        } else if t != c && (c != Cell::Unknown || t == Cell::Occupied) {
             *w *= change_weight;
         }
     }
@@ -568,11 +574,16 @@ mod paired_tests {
         );
         assert_eq!(t(4, 10), Free);
         assert_eq!(p.weight[at(11, 5)], 3.0);
-        assert_eq!(p.weight[at(5, 5)], 1.0);
-        // Corrections can weigh more: the removed furniture, a cut ray and added walls, not a
-        // kept wall or a filled hole.
+        assert_eq!(
+            p.weight[at(5, 5)],
+            3.0,
+            "a removed wall weighs as a kept one"
+        );
+        assert_eq!(p.weight[at(4, 10)], 1.0);
+        // Corrections can weigh more: a cut ray and added walls, not a removed or kept wall
+        // or a filled hole.
         let q = registered_target(&a, &truth, s, 1, 2, 3.0, 0, 5.0);
-        assert_eq!(q.weight[at(5, 5)], 5.0);
+        assert_eq!(q.weight[at(5, 5)], 3.0);
         assert_eq!(q.weight[at(16, 12)], 5.0);
         assert_eq!(q.weight[at(13, 14)], 15.0);
         assert_eq!(q.weight[at(13, 18)], 15.0);
