@@ -454,9 +454,23 @@ impl NnGrid {
         let (gap, sure) = self.gaps(q, c);
         let mut best = (f32::INFINITY, u32::MAX);
         self.scan(pack(c), q, &mut best);
-        for dx in 0..3 {
-            for dy in 0..3 {
-                for dz in 0..3 {
+        // Per axis, the offsets whose face is nearer than the best so far: a neighbour can
+        // only beat it if each of its axis gaps does, so the usual 0–3 candidates are visited
+        // (in the same order as all 26 would be, so ties resolve the same way).
+        let lim = best.0.min(max_d2);
+        let mut offs = [[1usize; 3]; 3];
+        let mut len = [0usize; 3];
+        for a in 0..3 {
+            for o in 0..3 {
+                if o == 1 || gap[a][o] < lim {
+                    offs[a][len[a]] = o;
+                    len[a] += 1;
+                }
+            }
+        }
+        for &dx in &offs[0][..len[0]] {
+            for &dy in &offs[1][..len[1]] {
+                for &dz in &offs[2][..len[2]] {
                     if dx == 1 && dy == 1 && dz == 1 {
                         continue;
                     }
