@@ -460,11 +460,11 @@ impl NnGrid {
         let lim = best.0.min(max_d2);
         let mut offs = [[1usize; 3]; 3];
         let mut len = [0usize; 3];
-        for a in 0..3 {
-            for o in 0..3 {
-                if o == 1 || gap[a][o] < lim {
-                    offs[a][len[a]] = o;
-                    len[a] += 1;
+        for ((g, off), n) in gap.iter().zip(&mut offs).zip(&mut len) {
+            for (o, &go) in g.iter().enumerate() {
+                if o == 1 || go < lim {
+                    off[*n] = o;
+                    *n += 1;
                 }
             }
         }
