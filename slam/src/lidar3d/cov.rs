@@ -27,11 +27,10 @@ pub type Tree = ImmutableKdTree<f32, 3>;
 pub struct CovCloud {
     pub points: Vec<Point>,
     pub tree: Tree,
-    pub covs: Vec<Matrix3<f64>>,
-    /// Per covariance, the unit normal `n` with `C = I − (1 − ε) n nᵀ` (the zero vector for
-    /// `C = I`), or `None` if `C` is not of that form: GICP's Mahalanobis matrix then has a
-    /// closed form ([`plane_mahalanobis`]). Derived from `covs` by the constructors.
-    pub normals: Vec<Option<Vector3<f64>>>,
+    /// Per point, the unit normal `n` of its plane covariance `C = I − (1 − ε) n nᵀ` (the zero
+    /// vector for `C = I`): all a covariance holds ([`CovCloud::cov`]), and what GICP's
+    /// closed-form Mahalanobis matrix needs ([`plane_mahalanobis`]).
+    pub normals: Vec<Vector3<f64>>,
     /// Voxel hash for GICP's nearest-neighbour queries (the tree answers what it cannot).
     pub grid: Option<NnGrid>,
 }
@@ -54,30 +53,30 @@ impl CovCloud {
     pub fn new(points: Vec<Point>, k: usize) -> Result<Self, CovError> {
         let tree = build_tree(&points)?;
         let grid = build_grid(&points, &tree);
-        let n = normals_with(&points, &tree, grid.as_ref(), k);
-        let covs = n.iter().map(plane_cov).collect();
-        let normals = n.into_iter().map(Some).collect();
+        let normals = normals_with(&points, &tree, grid.as_ref(), k);
         Ok(CovCloud {
             points,
             tree,
-            covs,
             normals,
             grid,
         })
     }
 
-    /// From points with already known covariances (e.g. a submap of cached keyframes).
-    pub fn with_covs(points: Vec<Point>, covs: Vec<Matrix3<f64>>) -> Result<Self, CovError> {
+    /// From points with already known covariance normals (e.g. a submap of cached keyframes).
+    pub fn with_normals(points: Vec<Point>, normals: Vec<Vector3<f64>>) -> Result<Self, CovError> {
         let tree = build_tree(&points)?;
         let grid = build_grid(&points, &tree);
-        let normals = covs.iter().map(plane_normal).collect();
         Ok(CovCloud {
             points,
             tree,
-            covs,
             normals,
             grid,
         })
+    }
+
+    /// The covariance of point `i` ([`plane_cov`] of its normal).
+    pub fn cov(&self, i: usize) -> Option<Matrix3<f64>> {
+        self.normals.get(i).map(plane_cov)
     }
 
     /// Index of the nearest point to `q` if it is within `sqrt(max_d2)` (exact).
@@ -106,9 +105,9 @@ impl CovCloud {
         self.points.is_empty()
     }
 
-    /// Points and covariances moved into another frame (`dst_from_src`); covariances rotate as
-    /// `R C Rᵀ`, so nothing has to be recomputed.
-    pub fn transformed(&self, dst_from_src: &Isometry3<f64>) -> (Vec<Point>, Vec<Matrix3<f64>>) {
+    /// Points and covariance normals moved into another frame (`dst_from_src`); a plane
+    /// covariance rotates as `R C Rᵀ`, i.e. its normal as `R n`, so nothing is recomputed.
+    pub fn transformed(&self, dst_from_src: &Isometry3<f64>) -> (Vec<Point>, Vec<Vector3<f64>>) {
         let r = dst_from_src.rotation.to_rotation_matrix().into_inner();
         let pts = self
             .points
@@ -118,8 +117,8 @@ impl CovCloud {
                 [q.x as f32, q.y as f32, q.z as f32]
             })
             .collect();
-        let covs = self.covs.iter().map(|c| r * c * r.transpose()).collect();
-        (pts, covs)
+        let normals = self.normals.iter().map(|n| r * n).collect();
+        (pts, normals)
     }
 }
 
@@ -228,22 +227,6 @@ fn normal_of(points: &[Point], nn: impl ExactSizeIterator<Item = usize>) -> Vect
     let mean = sum / n;
     let c = sum2 / n - mean * mean.transpose();
     smallest_eigenvector(&c)
-}
-
-/// `n` with `c = I − (1 − ε) n nᵀ` (plane model, unit `n`; zero for `c = I`), read off the
-/// column of `I − c` with the largest diagonal; `None` when `c` is not of that form (to 1e-9).
-pub fn plane_normal(c: &Matrix3<f64>) -> Option<Vector3<f64>> {
-    let a = 1.0 - PLANE_EPS;
-    let d = Matrix3::identity() - c;
-    let k = (0..3).max_by(|&i, &j| d[(i, i)].total_cmp(&d[(j, j)]))?;
-    let n = if d[(k, k)] <= 1e-12 {
-        Vector3::zeros()
-    } else {
-        d.column(k) / (a * d[(k, k)]).sqrt()
-    };
-    let fits = (d - a * n * n.transpose()).abs().max() <= 1e-9
-        && (n.norm_squared() == 0.0 || (n.norm() - 1.0).abs() <= 1e-9);
-    fits.then_some(n)
 }
 
 /// `(C_b + C_a)⁻¹` for plane covariances `C = I − α n nᵀ` (α = 1 − ε) with normals `u`, `v`
@@ -380,7 +363,7 @@ mod tests {
         }
         let c = CovCloud::new(pts, 20).unwrap();
         let n = Vector3::new(-0.5, 0.0, 1.0).normalize();
-        let cov = c.covs[55];
+        let cov = c.cov(55).unwrap();
         assert!(((n.transpose() * cov * n)[0] - PLANE_EPS).abs() < 1e-6);
         let t = Vector3::new(1.0, 0.0, 0.5).normalize();
         assert!(((t.transpose() * cov * t)[0] - 1.0).abs() < 1e-6);
@@ -390,7 +373,6 @@ mod tests {
     #[test]
     fn plane_mahalanobis_is_the_inverse() {
         let mut rnd = centred(99);
-        let plane = |n: &Vector3<f64>| Matrix3::identity() - (1.0 - PLANE_EPS) * n * n.transpose();
         for i in 0..300 {
             let u = Vector3::new(rnd(), rnd(), rnd()).normalize();
             let w = Vector3::new(rnd(), rnd(), rnd()).normalize();
@@ -401,21 +383,17 @@ mod tests {
                 2 => -u,
                 _ => Vector3::zeros(),
             };
-            let (nu, nv) = (
-                plane_normal(&plane(&u)).unwrap(),
-                plane_normal(&plane(&v)).unwrap(),
-            );
-            assert!((nu.dot(&u).abs() - 1.0).abs() < 1e-9, "case {i}");
-            let want = (plane(&u) + plane(&v)).try_inverse().unwrap();
-            let got = plane_mahalanobis(&nu, &nv);
+            let want = (plane_cov(&u) + plane_cov(&v)).try_inverse().unwrap();
+            let got = plane_mahalanobis(&u, &v);
             let rel = (got - want).abs().max() / want.abs().max();
             assert!(rel < 1e-9, "case {i}: relative error {rel}");
+            // A normal's sign does not matter.
+            let flipped = plane_mahalanobis(&-u, &v);
+            assert!(
+                (flipped - got).abs().max() / want.abs().max() < 1e-12,
+                "case {i}"
+            );
         }
-        assert_eq!(plane_normal(&Matrix3::identity()), Some(Vector3::zeros()));
-        assert_eq!(
-            plane_normal(&Matrix3::from_diagonal(&Vector3::new(1.0, 0.5, 0.2))),
-            None
-        );
     }
 
     #[test]

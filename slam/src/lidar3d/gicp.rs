@@ -127,38 +127,31 @@ fn linearize(
     corr: &mut [Corr],
 ) -> Lin {
     let (r, tr) = rt(t);
-    let rt_ = r.transpose();
     // The f32 search radius is widened a hair; the exact f64 test below decides.
     let max_d2_f32 = (max_d2 * (1.0 + 1e-5)) as f32;
     let parts: Vec<Blocks> = source
         .points
         .par_chunks(CHUNK)
-        .zip(source.covs.par_chunks(CHUNK))
         .zip(source.normals.par_chunks(CHUNK))
         .zip(corr.par_chunks_mut(CHUNK))
-        .map(|(((pts, covs), normals), cs)| {
+        .map(|((pts, normals), cs)| {
             let mut acc = Blocks::zero();
-            for (((a, ca), na), c) in pts.iter().zip(covs).zip(normals).zip(cs.iter_mut()) {
+            for ((a, na), c) in pts.iter().zip(normals).zip(cs.iter_mut()) {
                 c.target = NO_MATCH;
                 let q = r * v64(a) + tr;
                 let qf = [q.x as f32, q.y as f32, q.z as f32];
                 let Some(j) = target.nearest_within(&qf, max_d2_f32) else {
                     continue;
                 };
-                let (Some(b), Some(cb)) = (target.points.get(j), target.covs.get(j)) else {
+                let (Some(b), Some(nb)) = (target.points.get(j), target.normals.get(j)) else {
                     continue;
                 };
                 let e = v64(b) - q;
                 if e.norm_squared() > max_d2 {
                     continue;
                 }
-                let m = match (target.normals.get(j), na) {
-                    (Some(Some(nb)), Some(na)) => plane_mahalanobis(nb, &(r * na)),
-                    _ => match (cb + r * ca * rt_).try_inverse() {
-                        Some(m) => m,
-                        None => continue,
-                    },
-                };
+                // (C_b + R C_a Rᵀ)⁻¹ with both covariances planes: R C_a Rᵀ has normal R n_a.
+                let m = plane_mahalanobis(nb, &(r * na));
                 c.target = j as u32;
                 c.m = m;
                 let s = skew(&q);

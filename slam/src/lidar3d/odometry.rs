@@ -8,7 +8,7 @@
 
 use std::time::Instant;
 
-use nalgebra::{Isometry3, Matrix3, UnitQuaternion};
+use nalgebra::{Isometry3, UnitQuaternion, Vector3};
 use serde::{Deserialize, Serialize};
 
 use super::Point;
@@ -132,9 +132,9 @@ pub struct FrameStats {
 
 struct Keyframe {
     world_from_sensor: Isometry3<f64>,
-    /// Submap-voxelised scan in world coordinates, with its covariances (world frame).
+    /// Submap-voxelised scan in world coordinates, with its covariance normals (world frame).
     points: Vec<Point>,
-    covs: Vec<Matrix3<f64>>,
+    normals: Vec<Vector3<f64>>,
 }
 
 /// The running odometry state.
@@ -322,7 +322,7 @@ impl Odometry {
         self.keyframes.push(Keyframe {
             world_from_sensor,
             points: kc.points,
-            covs: kc.covs,
+            normals: kc.normals,
         });
         Ok(())
     }
@@ -388,12 +388,12 @@ impl Odometry {
             return Ok(false);
         }
         let mut pts = Vec::new();
-        let mut covs = Vec::new();
+        let mut normals = Vec::new();
         for &i in &ids {
             pts.extend_from_slice(&self.keyframes[i].points);
-            covs.extend_from_slice(&self.keyframes[i].covs);
+            normals.extend_from_slice(&self.keyframes[i].normals);
         }
-        self.submap = Some(CovCloud::with_covs(pts, covs)?);
+        self.submap = Some(CovCloud::with_normals(pts, normals)?);
         self.submap_ids = ids;
         Ok(true)
     }
