@@ -31,6 +31,17 @@ fn cell_of(p: &Point, inv: f64) -> Option<[i64; 3]> {
     Some(c)
 }
 
+/// Squared distances from `q` to the points `(xs[i], ys[i], zs[i])` into `out` (as many as the
+/// shortest slice), always summed x, y, z in this order, so every search gets the same bits;
+/// one loop over separate coordinate arrays, which the compiler vectorises.
+#[inline(always)]
+fn sq_distances(xs: &[f32], ys: &[f32], zs: &[f32], q: &Point, out: &mut [f32]) {
+    for (((o, &x), &y), &z) in out.iter_mut().zip(xs).zip(ys).zip(zs) {
+        let (dx, dy, dz) = (x - q[0], y - q[1], z - q[2]);
+        *o = dx * dx + dy * dy + dz * dz;
+    }
+}
+
 fn pack(c: [i64; 3]) -> u64 {
     (((c[0] + B) as u64) << 42) | (((c[1] + B) as u64) << 21) | (c[2] + B) as u64
 }
@@ -396,10 +407,7 @@ impl NnGrid {
             let q = [self.xs[slot], self.ys[slot], self.zs[slot]];
             let sure = self.sure_radius2(&q, c);
             b.d.resize(b.x.len(), 0.0);
-            for (((o, &x), &y), &z) in b.d.iter_mut().zip(&b.x).zip(&b.y).zip(&b.z) {
-                let (dx, dy, dz) = (x - q[0], y - q[1], z - q[2]);
-                *o = dx * dx + dy * dy + dz * dz;
-            }
+            sq_distances(&b.x, &b.y, &b.z, &q, &mut b.d);
             let found = b.select(k, &mut guess).filter(|&kth| kth <= sure);
             let i = self.idx[slot];
             out.push((i, f(i as usize, found.map(|_| &b.nn[..]))));
@@ -419,15 +427,18 @@ impl NnGrid {
         )
     }
 
-    /// Squared distances from `q` to the `n ≤ BATCH` points from slot `a` into `out`, always
-    /// summed x, y, z in this order (so the same bits whichever search asks); returns `n`.
+    /// Squared distances from `q` to the `n ≤ BATCH` points from slot `a` into `out`; returns
+    /// `n`.
     #[inline(always)]
     fn distances(&self, a: usize, n: usize, q: &Point, out: &mut [f32; BATCH]) -> usize {
-        let (xs, ys, zs) = (&self.xs[a..a + n], &self.ys[a..a + n], &self.zs[a..a + n]);
-        for (((o, &x), &y), &z) in out.iter_mut().zip(xs).zip(ys).zip(zs) {
-            let (dx, dy, dz) = (x - q[0], y - q[1], z - q[2]);
-            *o = dx * dx + dy * dy + dz * dz;
-        }
+        let r = a..a + n;
+        sq_distances(
+            &self.xs[r.clone()],
+            &self.ys[r.clone()],
+            &self.zs[r],
+            q,
+            out,
+        );
         n
     }
 
