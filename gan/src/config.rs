@@ -119,8 +119,9 @@ pub struct GanConfig {
     /// from a true wall and still count as that wall (the drift tolerated); farther walls are
     /// furniture, spurious returns or ghosts.
     pub paired_margin: usize,
-    /// With `paired_target: "registered"`: loss weight multiplier of the cells the target
-    /// changes (furniture removed, holes filled, walls added).
+    /// With `paired_target: "registered"`: loss weight multiplier of the corrections of
+    /// observed free cells (cut rays, walls seen through) and of added walls; removed observed
+    /// walls weigh `paired_wall_weight`, filled free cells 1.
     pub paired_change_weight: f64,
     /// Train only on erroneous maps with at least this fraction of known cells (native tiles
     /// of a partly explored plan are often all unknown; 0 = keep all).

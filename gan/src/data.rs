@@ -275,7 +275,8 @@ pub fn known_fraction(data: &[f32]) -> f64 {
 /// The supervised target of one training sample ([`paired_target`]).
 #[derive(Clone, Debug, PartialEq)]
 pub struct PairedTarget {
-    /// The truth near observed cells, unknown elsewhere.
+    /// The target map (tensor values): the truth near observed cells ([`paired_target`]) or
+    /// the corrected erroneous map ([`registered_target`]); unknown where nothing is asked.
     pub target: Vec<f32>,
     /// Per-cell L1 weights.
     pub weight: Vec<f32>,
@@ -341,8 +342,8 @@ pub fn paired_target(
 /// Weights as [`paired_target`], times `change_weight` on the other corrections of observed
 /// cells (cut rays, walls seen through) and on added walls: they are a fraction of a percent
 /// of a tile, and at weight 1 keeping the input everywhere is nearly as cheap as learning them.
-/// A removed observed wall (furniture, ghost) weighs `wall_weight`, as a kept one: weighted
-/// up, the L1 optimum drops every wall whose fate is uncertain. Filled free holes and rims keep
+/// A removed observed wall (furniture, ghost) weighs `wall_weight`, as a kept one does without
+/// a tolerance: weighted up, the L1 optimum drops every wall whose fate is uncertain. Filled free holes and rims keep
 /// weight 1: weighted up, they teach the net to paint free space over everything near what was
 /// observed.
 #[allow(clippy::too_many_arguments)]
