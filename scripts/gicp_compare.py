@@ -114,12 +114,16 @@ def main():
     a = ap.parse_args()
     if not (DATA / "small_gicp").is_dir():
         sys.exit(f"missing {DATA}/small_gicp: nothing to compare")
-    py = ensure_venv(Path(a.venv))
-    try:
-        import numpy  # noqa: F401  (the report below needs it)
-    except ImportError:
-        # The system Python may lack numpy: run the whole script in the peers' venv instead.
-        os.execv(str(py), [str(py), str(Path(__file__).resolve()), *sys.argv[1:]])
+    venv = Path(a.venv)
+    if Path(sys.prefix).resolve() == venv.resolve():
+        py = venv / "bin" / "python"  # re-run below: the peers are installed already
+    else:
+        py = ensure_venv(venv)
+        try:
+            import numpy  # noqa: F401  (the report below needs it)
+        except ImportError:
+            # The system Python may lack numpy: run the whole script in the peers' venv instead.
+            os.execv(str(py), [str(py), str(Path(__file__).resolve()), *sys.argv[1:]])
     rust = run_rust()  # builds first, so the peers' timing does not overlap our compile
     p = subprocess.run([str(py), "-c", PEER_CODE, str(DATA)], capture_output=True, text=True, check=True)
     peers = json.loads(p.stdout.split("PEERS ", 1)[1])
