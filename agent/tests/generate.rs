@@ -245,4 +245,15 @@ fn split_all_follows_the_official_lists_and_bad_configs_name_the_key() {
             .windows(2)
             .all(|w| w[0].steps < w[1].steps)
     );
+    // Every preset in the folder loads and validates (the tiled and mild variants included).
+    let mut n = 0;
+    for entry in std::fs::read_dir(common::repo().join("configs/generate")).unwrap() {
+        let path = entry.unwrap().path();
+        if path.extension().is_some_and(|e| e == "json") {
+            let c = GenerateConfig::load(&path).unwrap_or_else(|e| panic!("{e}"));
+            assert_eq!(c.config.agents.len(), 12, "{}", path.display());
+            n += 1;
+        }
+    }
+    assert!(n >= 5, "{n} presets");
 }
