@@ -16,25 +16,7 @@ import sys
 import numpy as np
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from registered_target_bound import boundary, classes, dilate, near1  # noqa: E402
-
-
-def score(p, t, m):
-    """Occupied IoU, free IoU and wall boundary F1 (1 cell) of `p` against `t` over mask `m`."""
-    def iou(a, b):
-        # A class absent from both counts as a perfect match, as `ogm::metrics` does.
-        u = (a | b).sum()
-        return (a & b).sum() / u if u else 1.0
-
-    occ = iou((p == 1) & m, (t == 1) & m)
-    free = iou((p == 2) & m, (t == 2) & m)
-    bp, bt = boundary(p) & m, boundary(t) & m
-    if not bp.any() or not bt.any():
-        return np.array([occ, free, float(bp.any() == bt.any())])
-    prec = (bp & near1(bt)).sum() / bp.sum()
-    rec = (bt & near1(bp)).sum() / bt.sum()
-    f1 = 2 * prec * rec / (prec + rec) if prec + rec > 0 else 0.0
-    return np.array([occ, free, f1])
+from registered_target_bound import classes, dilate, score  # noqa: E402
 
 
 def main():
@@ -53,7 +35,7 @@ def main():
         y = classes(os.path.join(run, "outputs", f))
         masks = [t != 0, (t != 0) & dilate(x != 0, reach)]
         for key, m in zip(sums, masks):
-            sums[key] += np.concatenate([score(x, t, m), score(y, t, m)])
+            sums[key] += np.concatenate([score(x, t, m)[:3], score(y, t, m)[:3]])
         changed += ((x != y) & (x != 0)).sum()
         known += (x != 0).sum()
     print(f"{len(names)} maps | occupied IoU in → out | free IoU in → out | wall F1 in → out")

@@ -42,14 +42,24 @@ def boundary(c):
     return (c == 1) & near1(c == 2)
 
 
-def score(p, t):
-    m = t != 0
-    po, to, pf, tf = (p == 1) & m, (t == 1) & m, (p == 2) & m, (t == 2) & m
-    occ = (po & to).sum() / max((po | to).sum(), 1)
-    free = (pf & tf).sum() / max((pf | tf).sum(), 1)
-    bp, bt = boundary(p) & m, boundary(t)
-    prec = (bp & near1(bt)).sum() / max(bp.sum(), 1)
-    rec = (bt & near1(bp)).sum() / max(bt.sum(), 1)
+def score(p, t, m=None):
+    """Occupied IoU, free IoU, wall boundary F1 (1 cell), its precision and recall of `p` against
+    `t` over the mask `m` (default: the cells `t` knows), as `ogm::metrics` scores them: a class
+    or a boundary absent from both maps is a perfect match (1), present in one only a miss (0)."""
+    if m is None:
+        m = t != 0
+
+    def iou(a, b):
+        u = (a | b).sum()
+        return (a & b).sum() / u if u else 1.0
+
+    occ = iou((p == 1) & m, (t == 1) & m)
+    free = iou((p == 2) & m, (t == 2) & m)
+    bp, bt = boundary(p) & m, boundary(t) & m
+    if not bp.any() and not bt.any():
+        return np.array([occ, free, 1.0, 1.0, 1.0])
+    prec = (bp & near1(bt)).sum() / bp.sum() if bp.any() else 0.0
+    rec = (bt & near1(bp)).sum() / bt.sum() if bt.any() else 0.0
     f1 = 2 * prec * rec / (prec + rec) if prec + rec > 0 else 0.0
     return np.array([occ, free, f1, prec, rec])
 

@@ -41,6 +41,11 @@ enum Command {
         about = "Simulate one exploration episode on a plan: erroneous, error-free and clean maps, trajectories, preview"
     )]
     Simulate(cmd::simulate::Args),
+    #[command(
+        name = "simulate-3d",
+        about = "Simulate a VLP-16 survey of a plan: a cloud folder for `map`, true poses, the plan's clean map"
+    )]
+    Simulate3d(cmd::simulate_3d::Args),
     #[command(about = "Speed benchmarks: --what houseexpo")]
     Bench(cmd::bench::Args),
     #[command(about = "Train the CUT/QS-Attn GAN on a dataset folder (trainA/, trainB/)")]
@@ -70,6 +75,7 @@ fn main() -> anyhow::Result<()> {
         Command::Map(a) => cmd::map::run(a),
         Command::EvalSlam(a) => cmd::eval_slam::run(a),
         Command::Simulate(a) => cmd::simulate::run(a),
+        Command::Simulate3d(a) => cmd::simulate_3d::run(a),
         Command::Bench(a) => cmd::bench::run(a),
         Command::Train(a) => cmd::train::run(a),
         Command::Clean(a) => cmd::clean::run(a),

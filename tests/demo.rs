@@ -24,6 +24,8 @@ fn demo_runs_every_stage_and_writes_the_report() {
         "eval",
         "map",
         "eval-agent",
+        "simulate-3d",
+        "map-3d",
     ] {
         let row = report
             .lines()
@@ -40,7 +42,7 @@ fn demo_runs_every_stage_and_writes_the_report() {
             pictures += 1;
         }
     }
-    assert!(pictures >= 6, "{pictures} pictures in\n{report}");
+    assert!(pictures >= 9, "{pictures} pictures in\n{report}");
     assert!(report.contains("fd_random_inception"), "{report}");
     assert!(report.contains("× real time"), "{report}");
     // The exploration table scores all three policies on every bundled plan.
@@ -57,6 +59,21 @@ fn demo_runs_every_stage_and_writes_the_report() {
         report.contains("| learned:models/ppo-small/policy.bpk |"),
         "{report}"
     );
+    // The 3-D survey's map is scored against its truth, and lies on the plan.
+    let map3d: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(out.path().join("map3d/report.json")).unwrap())
+            .unwrap();
+    let gt = &map3d["ground_truth"];
+    assert!(gt["ate"]["rmse"].as_f64().unwrap() < 0.05, "{gt}");
+    assert!(
+        gt["truth"]["raw"]["wall_f1"].as_f64().unwrap() > 0.5,
+        "{gt}"
+    );
+    assert!(
+        gt["truth"]["clean"]["free_iou"].as_f64().unwrap() > 0.5,
+        "{gt}"
+    );
+    assert!(report.contains("ATE after SE(2) alignment"), "{report}");
     // The cleaned map is a map_server map holding only trinary values.
     let clean = ogm::io::load_map(out.path().join("map/map_clean.yaml")).unwrap();
     let (_, free, occupied) = clean.to_trinary().counts();

@@ -112,3 +112,112 @@ fn bad_inputs_are_clear_errors() {
         .unwrap();
     assert!(!st.status.success());
 }
+
+/// `simulate-3d` writes a cloud folder with its truth; `map` reads it through the 3-D front end
+/// and scores itself against that truth (`--reference`, `--truth`).
+#[test]
+fn simulated_vlp16_survey_maps_and_scores_against_the_plan() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let dir = tempfile::tempdir().unwrap();
+    // The bundled preset with a coarser azimuth and a shorter drive, to stay fast in tests.
+    let mut cfg: serde_json::Value = serde_json::from_slice(
+        &std::fs::read(root.join("configs/sim3d/vlp16-survey.json")).unwrap(),
+    )
+    .unwrap();
+    cfg["sim"] = root
+        .join("configs/sim/gan-slam.json")
+        .display()
+        .to_string()
+        .into();
+    cfg["steps"] = 40.into();
+    cfg["sensor"]["azimuth_step_deg"] = 0.8.into();
+    let cfg_path = dir.path().join("survey.json");
+    std::fs::write(&cfg_path, cfg.to_string()).unwrap();
+    let survey = dir.path().join("clouds");
+    let st = ganslam()
+        .arg("simulate-3d")
+        .arg(root.join("houseexpo/samples/3a977bda0c177c31c8c64e8076562d5a.json"))
+        .arg("--config")
+        .arg(&cfg_path)
+        .args(["--seed", "5", "--out"])
+        .arg(&survey)
+        .output()
+        .unwrap();
+    assert!(
+        st.status.success(),
+        "{}",
+        String::from_utf8_lossy(&st.stderr)
+    );
+    let n_bin = std::fs::read_dir(&survey)
+        .unwrap()
+        .filter(|e| {
+            e.as_ref()
+                .unwrap()
+                .path()
+                .extension()
+                .is_some_and(|x| x == "bin")
+        })
+        .count();
+    assert!(n_bin >= 40, "{n_bin} clouds");
+    for f in [
+        "times.txt",
+        "poses_true.tum",
+        "truth.yaml",
+        "truth.pgm",
+        "truth.png",
+        "survey.json",
+    ] {
+        assert!(survey.join(f).is_file(), "{f} missing");
+    }
+    assert!(!dir.path().join("clouds.tmp").exists());
+
+    let out = dir.path().join("map3d");
+    let st = ganslam()
+        .arg("map")
+        .arg(&survey)
+        .arg("--config")
+        .arg(root.join("configs/slam/vlp16.json"))
+        .arg("--out")
+        .arg(&out)
+        .arg("--reference")
+        .arg(survey.join("poses_true.tum"))
+        .arg("--truth")
+        .arg(survey.join("truth.yaml"))
+        .output()
+        .unwrap();
+    assert!(
+        st.status.success(),
+        "{}",
+        String::from_utf8_lossy(&st.stderr)
+    );
+    let report: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(out.join("report.json")).unwrap()).unwrap();
+    let gt = &report["ground_truth"];
+    let ate = gt["ate"]["rmse"].as_f64().unwrap();
+    let pairs = gt["ate"]["pairs"].as_u64().unwrap() as usize;
+    assert!(pairs > n_bin / 2 && pairs <= n_bin, "{pairs} of {n_bin}");
+    assert!(ate < 0.05, "ATE {ate} m");
+    let raw = &gt["truth"]["raw"];
+    let (free, wall) = (
+        raw["free_iou"].as_f64().unwrap(),
+        raw["wall_f1"].as_f64().unwrap(),
+    );
+    eprintln!("survey: {n_bin} clouds, ATE {ate:.4} m, free IoU {free:.3}, wall F1 {wall:.3}");
+    // The drive sees only part of the plan, but what it maps lies on the plan.
+    assert!(free > 0.3 && wall > 0.3, "{raw}");
+    // A missing truth file is refused before anything is mapped.
+    let st = ganslam()
+        .arg("map")
+        .arg(&survey)
+        .arg("--out")
+        .arg(dir.path().join("other"))
+        .arg("--reference")
+        .arg(survey.join("poses_true.tum"))
+        .arg("--truth")
+        .arg(dir.path().join("nope.yaml"))
+        .output()
+        .unwrap();
+    assert!(!st.status.success());
+    assert!(String::from_utf8_lossy(&st.stderr).contains("nope.yaml"));
+    assert!(!dir.path().join("other").exists());
+}

@@ -81,34 +81,45 @@ impl GenerateConfig {
             path: source.to_path_buf(),
             msg: format!("line {} column {}: {e}", e.line(), e.column()),
         })?;
-        let sim = match &config.sim {
-            SimRef::Inline(s) => {
-                s.validate().map_err(|e| AgentError::Config {
-                    key: "sim".into(),
-                    msg: e.to_string(),
-                })?;
-                (**s).clone()
-            }
-            SimRef::Path(p) => {
-                let base = source.parent().unwrap_or(Path::new("."));
-                let path = base.join(p);
-                SimConfig::load(&path).map_err(|e| AgentError::Config {
-                    key: "sim".into(),
-                    msg: format!("{} (resolved to {}): {e}", p, path.display()),
-                })?
-            }
-        };
+        let sim = config.sim.resolve(source)?;
         let r = Resolved { config, sim };
         r.validate()?;
         Ok(r)
     }
 
     pub fn load(path: &Path) -> Result<Resolved, AgentError> {
-        let text = std::fs::read_to_string(path).map_err(|source| AgentError::Io {
-            path: path.to_path_buf(),
-            source,
-        })?;
-        Self::from_json(&text, path)
+        Self::from_json(&read_text(path)?, path)
+    }
+}
+
+/// A config file's text; the error names the file.
+pub(crate) fn read_text(path: &Path) -> Result<String, AgentError> {
+    std::fs::read_to_string(path).map_err(|source| AgentError::Io {
+        path: path.to_path_buf(),
+        source,
+    })
+}
+
+impl SimRef {
+    /// The simulator config: validated if inline, loaded if a path (relative to `source`, the
+    /// file that names it); errors are under the key `sim`.
+    pub fn resolve(&self, source: &Path) -> Result<SimConfig, AgentError> {
+        match self {
+            SimRef::Inline(s) => {
+                s.validate().map_err(|e| AgentError::Config {
+                    key: "sim".into(),
+                    msg: e.to_string(),
+                })?;
+                Ok((**s).clone())
+            }
+            SimRef::Path(p) => {
+                let path = source.parent().unwrap_or(Path::new(".")).join(p);
+                SimConfig::load(&path).map_err(|e| AgentError::Config {
+                    key: "sim".into(),
+                    msg: format!("{} (resolved to {}): {e}", p, path.display()),
+                })
+            }
+        }
     }
 }
 

@@ -8,6 +8,7 @@
 //! * [`generate`]: the paired-dataset generator (`ganslam generate`).
 //! * [`learned`]: the PPO-trained exploration agent (`ganslam train-agent`, `learned:PATH`).
 //! * [`seed`]: stable per-sample seeds.
+//! * [`survey3d`]: a synthetic VLP-16 survey of a plan with its ground truth (`ganslam simulate-3d`).
 
 pub mod augment;
 pub mod episode;
@@ -19,6 +20,7 @@ pub mod learned;
 mod policy;
 pub mod random;
 pub mod seed;
+pub mod survey3d;
 
 pub use episode::{AgentSpec, Episode, run_episode};
 pub use error::AgentError;

@@ -136,6 +136,24 @@ impl<T: Clone> Grid<T> {
     }
 
     /// A grid of the same geometry whose cells are `f(cell)`.
+    /// This grid sampled onto `meta`'s cells (nearest neighbour at each cell centre), where
+    /// `self_from_meta` moves a point of `meta`'s world frame into this grid's world frame
+    /// (identity when both grids share one world); cells falling outside this grid get `fill`.
+    pub fn resampled(&self, meta: GridMeta, self_from_meta: &Pose2, fill: T) -> Grid<T> {
+        let mut data = Vec::with_capacity(meta.len());
+        for iy in 0..meta.height {
+            for ix in 0..meta.width {
+                let (x, y) = meta.cell_center(ix, iy);
+                let (x, y) = self_from_meta.transform(x, y);
+                data.push(match self.meta.world_to_cell(x, y) {
+                    Some((sx, sy)) => self.data[self.meta.index(sx, sy)].clone(),
+                    None => fill.clone(),
+                });
+            }
+        }
+        Grid { meta, data }
+    }
+
     pub fn map<U>(&self, f: impl Fn(&T) -> U) -> Grid<U> {
         Grid {
             meta: self.meta,
@@ -308,6 +326,30 @@ mod tests {
         assert_eq!(c.data(), &[5, 6, 9, 10]);
         assert_eq!(c.meta().origin, Pose2::new(1.0, 1.0, 0.0));
         assert!(g.crop(3, 0, 2, 1).is_none());
+    }
+
+    #[test]
+    fn resampled_moves_and_rotates_cells() {
+        // Source: 4 × 3 cells of 1 m at origin (10, 20), values = index.
+        let src = Grid::from_vec(
+            GridMeta::new(4, 3, 1.0, Pose2::new(10.0, 20.0, 0.0)),
+            (0..12).collect::<Vec<i32>>(),
+        )
+        .unwrap();
+        // Same world, target shifted by one cell right: column k takes source column k + 1.
+        let t = src.resampled(
+            GridMeta::new(4, 3, 1.0, Pose2::new(11.0, 20.0, 0.0)),
+            &Pose2::default(),
+            -1,
+        );
+        assert_eq!(t.data(), &[1, 2, 3, -1, 5, 6, 7, -1, 9, 10, 11, -1]);
+        // A target frame whose points map into the source frame by a quarter turn about the
+        // source origin: target (x, y) → source (−y, x). Target cell (ix, 0) at y = 0.5 → the
+        // source's first column (x = 10.5 after the shift below), row ix.
+        let quarter = Pose2::new(10.0, 20.0, std::f64::consts::FRAC_PI_2)
+            .compose(&Pose2::new(0.0, -1.0, 0.0));
+        let t = src.resampled(GridMeta::new(3, 1, 1.0, Pose2::default()), &quarter, -1);
+        assert_eq!(t.data(), &[0, 4, 8]);
     }
 
     #[test]

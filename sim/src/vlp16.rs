@@ -276,7 +276,8 @@ impl Default for Vlp16Config {
 }
 
 impl Vlp16Config {
-    fn validate(&self) -> Result<(), Vlp16Error> {
+    /// Checks rings, azimuth step and ranges.
+    pub fn validate(&self) -> Result<(), Vlp16Error> {
         if self.rings == 0 || !(self.azimuth_step_deg > 0.0 && self.azimuth_step_deg <= 360.0) {
             return Err(Vlp16Error::Config(format!(
                 "rings {} must be ≥ 1 and azimuth_step_deg {} in (0, 360]",

@@ -5,9 +5,12 @@
 //!   reported as mean ± std (n−1) of |t(E)| (m), |t(E)|² (m²), |angle(E)| (°) and its square.
 //! * [`ate`]: absolute trajectory error after the closed-form SE(2) alignment (Umeyama/Horn,
 //!   no scale) of the estimate onto the reference, over timestamp-associated pairs.
+//! * [`map_vs_truth`]: a map scored against a true map of another frame (e.g. the plan a
+//!   simulated survey drove through), placed with the ATE's alignment.
 use std::path::Path;
 
-use ogm::{Pose2, wrap_angle};
+use ogm::metrics::{MapMetrics, MetricsOptions, compare, known_mask};
+use ogm::{Cell, Pose2, TrinaryGrid, wrap_angle};
 
 use crate::trajectory::Trajectory;
 
@@ -22,6 +25,8 @@ pub enum MetricsError {
     NoMatches { offset: f64, tolerance: f64 },
     #[error("fewer than 2 timestamps match between the trajectories (tolerance {tolerance} s)")]
     TooFewPairs { tolerance: f64 },
+    #[error("scoring the map: {0}")]
+    Map(#[from] ogm::metrics::MetricsError),
 }
 
 /// One ground-truth relation: the pose at `t2` in the frame of the pose at `t1`.
@@ -289,6 +294,24 @@ pub fn ate(
     })
 }
 
+/// Scores `map` (in the estimate's frame) against `truth` (in the reference's frame) over the
+/// cells the truth knows, after moving the map by `reference_from_estimate` (an
+/// [`AteReport::alignment`]): the map is resampled onto the truth's cells (nearest neighbour),
+/// cells outside it count as unknown.
+pub fn map_vs_truth(
+    map: &TrinaryGrid,
+    truth: &TrinaryGrid,
+    reference_from_estimate: &Pose2,
+    opts: &MetricsOptions,
+) -> Result<MapMetrics, MetricsError> {
+    let placed = map.resampled(
+        *truth.meta(),
+        &reference_from_estimate.inverse(),
+        Cell::Unknown,
+    );
+    Ok(compare(&placed, truth, Some(&known_mask(truth)), opts)?)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -422,5 +445,36 @@ mod tests {
         assert!((r.abs_trans.mean - 0.0720).abs() < 5e-4, "{r:?}");
         assert!((r.abs_trans.std - 0.0946).abs() < 5e-4, "{r:?}");
         assert!((r.abs_rot_deg.mean - 1.533).abs() < 5e-3, "{r:?}");
+    }
+    #[test]
+    fn map_vs_truth_places_the_map_with_the_alignment() {
+        use ogm::{Cell, GridMeta, TrinaryGrid};
+        // Truth: a 3 × 2 m room (free) with a one-cell wall ring, at 0.1 m, in a 5 × 4 m grid.
+        let meta = GridMeta::new(50, 40, 0.1, Pose2::new(-1.0, -1.0, 0.0));
+        let mut truth = TrinaryGrid::new(meta, Cell::Unknown);
+        for iy in 0..40 {
+            for ix in 0..50 {
+                let (x, y) = meta.cell_center(ix, iy);
+                let inside = |m: f64| x > -m && x < 3.0 + m && y > -m && y < 2.0 + m;
+                if inside(0.0) {
+                    truth.set(ix, iy, Cell::Free);
+                } else if inside(0.1) {
+                    truth.set(ix, iy, Cell::Occupied);
+                }
+            }
+        }
+        // The map is the truth seen from a frame turned a quarter and shifted: map point m is
+        // world point `world_from_map · m`.
+        let world_from_map = Pose2::new(6.0, -3.0, std::f64::consts::FRAC_PI_2);
+        let map_meta = GridMeta::new(40, 50, 0.1, Pose2::new(2.0, 2.0, 0.0));
+        let map = truth.resampled(map_meta, &world_from_map, Cell::Unknown);
+        let opts = MetricsOptions::default();
+        let placed = map_vs_truth(&map, &truth, &world_from_map, &opts).unwrap();
+        assert!(placed.free.iou > 0.99, "{:?}", placed.free);
+        assert!(placed.occupied.iou > 0.95, "{:?}", placed.occupied);
+        assert!(placed.boundary.f1 > 0.99, "{:?}", placed.boundary);
+        // Without the alignment the same map scores badly.
+        let unplaced = map_vs_truth(&map, &truth, &Pose2::default(), &opts).unwrap();
+        assert!(unplaced.free.iou < 0.05, "{:?}", unplaced.free);
     }
 }

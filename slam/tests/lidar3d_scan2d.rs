@@ -55,7 +55,7 @@ fn crafted_points_nearest_return_per_bin() {
     // Only the ±π points in bin 0 of 8: both 4 m.
     let s8 = cloud_to_scan(&[[-4.0, 0.0, 0.0], [-5.0, -1e-6, 0.0]], &up, &params(8));
     assert_eq!(s8.ranges[0], 4.0);
-    assert!(s8.ranges[1..].iter().all(|r| r.is_infinite()));
+    assert!(s8.ranges[1..].iter().all(|r| r.is_nan()));
 }
 
 #[test]
@@ -74,7 +74,7 @@ fn tilted_sensor_is_levelled_and_pose_projects_to_se2() {
     let p = [[ahead.x as f32, ahead.y as f32, ahead.z as f32]];
     let raw = cloud_to_scan(&p, &UnitQuaternion::identity(), &params(360));
     assert!(
-        raw.ranges.iter().all(|r| r.is_infinite()),
+        raw.ranges.iter().all(|r| r.is_nan()),
         "unlevelled point is above the band"
     );
     let lev = cloud_to_scan(&p, &level_rotation(&pose), &params(360));
@@ -90,4 +90,55 @@ fn tilted_sensor_is_levelled_and_pose_projects_to_se2() {
         (ends[0].0 - (1.0 + 5.0 * a.cos())).abs() < 1e-5
             && (ends[0].1 - (2.0 + 5.0 * a.sin())).abs() < 1e-5
     );
+}
+
+/// REP 117's codes for bins without a return, and what the mapper makes of them: only "nothing
+/// within range" (+∞) clears space; a bin blanked by a too-close surface (−∞) or with no point
+/// in the band (NaN) is no update, so a sensor beside a wall never clears space through it.
+#[test]
+fn empty_bins_follow_rep_117_and_only_far_ones_clear_space() {
+    let up = UnitQuaternion::identity();
+    // 4 bins: [−π, −π/2), [−π/2, 0), [0, π/2), [π/2, π).
+    let pts = [
+        [0.05, -0.05, 0.0], // bin 1: too close only → −∞
+        [-30.0, -0.5, 0.0], // bin 0: beyond range only → +∞
+        [1.0, 1.0, 0.0],    // bin 2: a real return, √2
+        [0.02, 0.03, 0.0],  // bin 2 too: too close, but the real return wins
+    ]; // bin 3: nothing → NaN
+    let s = cloud_to_scan(&pts[1..], &up, &params(4));
+    assert_eq!(s.ranges[0], f32::INFINITY, "{:?}", s.ranges);
+    assert!(
+        s.ranges[1].is_nan() && s.ranges[3].is_nan(),
+        "{:?}",
+        s.ranges
+    );
+    assert!((s.ranges[2] - 2f32.sqrt()).abs() < 1e-6, "{:?}", s.ranges);
+    let s = cloud_to_scan(&pts[..1], &up, &params(4));
+    assert_eq!(s.ranges[1], f32::NEG_INFINITY, "{:?}", s.ranges);
+    // Free rays only from the +∞ bin.
+    let s = cloud_to_scan(&pts, &up, &params(4));
+    let (ends, hit) = s.endpoints(&slam_pose(), 5.0);
+    assert_eq!(hit, vec![false, true], "{:?} {:?}", s.ranges, ends);
+    // The mapper's scan: the far bin is a "no return", the others say nothing.
+    let cfg = slam::lidar3d::Lidar3dConfig {
+        scan: params(4),
+        ..Default::default()
+    };
+    let ls = slam::lidar3d::pipeline::to_laser_scan(&pts, &Isometry3::identity(), &cfg, 0.0);
+    assert!(
+        ls.ranges[0] as f64 >= ls.range_max - 1e-6,
+        "{:?}",
+        ls.ranges
+    );
+    assert!(
+        ls.ranges[1].is_nan() && ls.ranges[3].is_nan(),
+        "{:?}",
+        ls.ranges
+    );
+    let points = slam::submap::ScanPoints::from_scan(&ls, 0.1, 30.0, 5.0);
+    assert_eq!((points.hits.len(), points.misses.len()), (1, 1));
+}
+
+fn slam_pose() -> ogm::Pose2 {
+    ogm::Pose2::default()
 }

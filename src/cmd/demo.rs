@@ -6,6 +6,9 @@
 //! 3. `generate` erroneous/clean pairs with exploration agents,
 //! 4. `eval` the shipped generator on the held-out pairs (inputs and outputs scored alike),
 //! 5. `map` the bundled Intel laser-log piece, cleaning the map with the shipped generator,
+//! 6. `eval-agent`: coverage of random, frontier and the shipped learned policy,
+//! 7. `simulate-3d` a VLP-16 survey of a bundled plan, and `map` its clouds with the 3-D front
+//!    end, scored against the true poses and the plan,
 //!
 //! then writes `DIR/report.md` with each stage's outcome, timings, tables and pictures.
 use std::fmt::Write as _;
@@ -32,6 +35,12 @@ pub struct Args {
     /// Bundled CARMEN laser-log piece to map.
     #[arg(long, default_value = "slam/data/intel_head150.gfs.log")]
     log: PathBuf,
+    /// Bundled plan of the synthetic 3-D LiDAR survey.
+    #[arg(
+        long,
+        default_value = "houseexpo/samples/3a977bda0c177c31c8c64e8076562d5a.json"
+    )]
+    survey_plan: PathBuf,
     /// Plans used for the paired dataset.
     #[arg(long, default_value_t = 10)]
     limit: usize,
@@ -72,9 +81,20 @@ fn run_stage<A: clap::Args + FromArgMatches>(
     w: Vec<String>,
     run: fn(A) -> anyhow::Result<()>,
 ) -> bool {
-    eprintln!("\n== demo stage: ganslam {name} {}", w.join(" "));
+    run_labelled_stage(stages, name, name, w, run)
+}
+
+/// [`run_stage`] for a subcommand the demo runs twice: `name` labels the report's row.
+fn run_labelled_stage<A: clap::Args + FromArgMatches>(
+    stages: &mut Vec<Stage>,
+    name: &'static str,
+    command: &'static str,
+    w: Vec<String>,
+    run: fn(A) -> anyhow::Result<()>,
+) -> bool {
+    eprintln!("\n== demo stage: ganslam {command} {}", w.join(" "));
     let t = Instant::now();
-    let outcome = parse::<A>(name, &w)
+    let outcome = parse::<A>(command, &w)
         .and_then(run)
         .map_err(|e| format!("{e:#}"));
     if let Err(e) = &outcome {
@@ -83,7 +103,7 @@ fn run_stage<A: clap::Args + FromArgMatches>(
     let ok = outcome.is_ok();
     stages.push(Stage {
         name,
-        command: format!("ganslam {name} {}", w.join(" ")),
+        command: format!("ganslam {command} {}", w.join(" ")),
         seconds: t.elapsed().as_secs_f64(),
         outcome,
     });
@@ -259,6 +279,45 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         super::eval_agent::run,
     );
 
+    // 7. A synthetic VLP-16 survey of a bundled plan, mapped by the 3-D front end into the same
+    // 2-D mapper, cleaned, and scored against the true poses and the plan.
+    let survey_dir = out.join("survey3d");
+    let surveyed = run_stage(
+        &mut stages,
+        "simulate-3d",
+        words(&[
+            &args.survey_plan,
+            &"--config",
+            &"configs/sim3d/vlp16-survey.json",
+            &"--seed",
+            &seed,
+            &"--out",
+            &survey_dir,
+        ]),
+        super::simulate_3d::run,
+    );
+    if surveyed {
+        run_labelled_stage(
+            &mut stages,
+            "map-3d",
+            "map",
+            words(&[
+                &survey_dir,
+                &"--config",
+                &"configs/slam/vlp16.json",
+                &"--out",
+                &out.join("map3d"),
+                &"--model",
+                &args.model,
+                &"--reference",
+                &survey_dir.join("poses_true.tum"),
+                &"--truth",
+                &survey_dir.join("truth.yaml"),
+            ]),
+            super::map::run,
+        );
+    }
+
     let report = report_markdown(&args, &stages, t0.elapsed().as_secs_f64());
     let path = out.join("report.md");
     ogm::io::write_atomic(&path, report.as_bytes())
@@ -387,7 +446,83 @@ fn report_markdown(args: &Args, stages: &[Stage], total: f64) -> String {
              severity, same start pose for every policy on a plan):\n\n{table}"
         );
     }
+    let _ = writeln!(
+        md,
+        "\n## 7. A synthetic 3-D LiDAR survey, mapped (`simulate-3d`, `map`)\n"
+    );
+    let _ = writeln!(
+        md,
+        "The frontier agent drove a VLP-16 (16 rings, ±15°, 0.4° azimuth, 1 cm range noise) \
+         through a bundled plan extruded to 2.7 m walls with boxes off the path; the clouds \
+         (`survey3d/*.bin`, KITTI format) went through the 3-D front end (crop box, voxel grid, \
+         GICP scan-to-scan and scan-to-submap, 3-D → 2-D scans) into the 2-D mapper, and the \
+         map was cleaned by the shipped generator. The truth is the plan's clean map \
+         (`survey3d/truth.png`, true path in green); maps are placed on it with the \
+         trajectory's SE(2) alignment and scored on the cells it knows.\n"
+    );
+    for (file, caption) in [
+        ("survey3d/truth.png", "the plan and the true path"),
+        ("map3d/map.png", "3-D front end map with trajectory"),
+        ("map3d/map_clean.png", "GAN-cleaned"),
+    ] {
+        if out.join(file).exists() {
+            let _ = writeln!(md, "![{caption}]({file})\n");
+        }
+    }
+    if let Some(summary) = map3d_summary(&out.join("map3d/report.json")) {
+        let _ = writeln!(md, "{summary}");
+    }
     md
+}
+
+/// The 3-D mapping stage's `report.json` (with its ground-truth scores) as tables.
+fn map3d_summary(path: &Path) -> Option<String> {
+    let v: serde_json::Value = serde_json::from_slice(&std::fs::read(path).ok()?).ok()?;
+    let mut md = String::from("| quantity | value |\n|---|---|\n");
+    let p = &v["mean_points"];
+    let _ = writeln!(md, "| clouds | {} |", v["frames"].as_u64()?);
+    let _ = writeln!(
+        md,
+        "| points per cloud: raw → cropped → voxelised (0.25 m) | {:.0} → {:.0} → {:.0} |",
+        p["raw"].as_f64()?,
+        p["cropped"].as_f64()?,
+        p["voxelised"].as_f64()?
+    );
+    let _ = writeln!(md, "| keyframes | {} |", v["keyframes"].as_u64()?);
+    let _ = writeln!(
+        md,
+        "| odometry per cloud (ms, this build and machine) | {:.1} |",
+        v["mean_odometry_ms"].as_f64()?
+    );
+    let gt = &v["ground_truth"];
+    if let Some(a) = gt.get("ate") {
+        let _ = writeln!(
+            md,
+            "| ATE after SE(2) alignment (m), rmse / max | {:.3} / {:.3} |",
+            a["rmse"].as_f64()?,
+            a["max"].as_f64()?
+        );
+        let _ = writeln!(
+            md,
+            "| heading error rmse (°) | {:.2} |",
+            a["rot_rmse_deg"].as_f64()?
+        );
+    }
+    if let Some(t) = gt.get("truth") {
+        md.push_str("\n| map vs the plan | occupied IoU | free IoU | wall F1 (1 cell) |\n|---|---|---|---|\n");
+        for (key, label) in [("raw", "3-D front end"), ("clean", "cleaned")] {
+            if let Some(m) = t.get(key) {
+                let _ = writeln!(
+                    md,
+                    "| {label} | {:.3} | {:.3} | {:.3} |",
+                    m["occupied_iou"].as_f64()?,
+                    m["free_iou"].as_f64()?,
+                    m["wall_f1"].as_f64()?
+                );
+            }
+        }
+    }
+    Some(md)
 }
 
 /// `eval-agent --out` JSON as a table.

@@ -2,15 +2,18 @@
 //! 2-D mapper over a CARMEN log and write the raw map (map_server PGM+YAML), a PNG with the
 //! trajectory, the trajectory as CSV and TUM, and with `--model` the GAN-cleaned map (cleaned on
 //! a background thread every `--clean-every` nodes, and once at the end).
-//! With `--relations` it also scores the trajectory and prints the accuracy/speed table.
+//! With `--relations` it also scores the trajectory and prints the accuracy/speed table; with
+//! `--reference` (a true trajectory) the ATE, and with `--truth` (a true map, e.g. from
+//! `ganslam simulate-3d`) the raw and cleaned maps' IoUs and wall F1 after that alignment.
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use anyhow::Context;
 use ogm::TrinaryGrid;
-use ogm::io::{Overlay, SaveOptions, save_map, write_atomic, write_png_preview};
-use slam::metrics::{read_relations, relations_error};
-use slam::{BackgroundCleaner, Mapper2d, MapperConfig, ReadOptions};
+use ogm::io::{Overlay, SaveOptions, load_map, save_map, write_atomic, write_png_preview};
+use ogm::metrics::{MapMetrics, MetricsOptions};
+use slam::metrics::{ate, map_vs_truth, read_relations, relations_error};
+use slam::{BackgroundCleaner, Mapper2d, MapperConfig, ReadOptions, Trajectory};
 
 use crate::progress;
 
@@ -49,13 +52,86 @@ pub struct Args {
     /// Timestamp matching tolerance (s).
     #[arg(long, default_value_t = 0.006)]
     tolerance: f64,
+    /// True trajectory (TUM, CSV or CARMEN log): prints the ATE after SE(2) alignment.
+    #[arg(long)]
+    reference: Option<PathBuf>,
+    /// True map (map_server YAML in the reference's frame, e.g. `truth.yaml` of
+    /// `simulate-3d`): scores the raw and cleaned maps on its known cells, placed with the ATE's
+    /// alignment. Needs --reference.
+    #[arg(long, requires = "reference")]
+    truth: Option<PathBuf>,
 }
 
 fn trinary(mapper: &Mapper2d) -> TrinaryGrid {
     mapper.render().to_trinary(&mapper.config().thresholds())
 }
 
+/// A map's scores as a table row and JSON.
+fn scores_json(m: &MapMetrics) -> serde_json::Value {
+    serde_json::json!({
+        "occupied_iou": m.occupied.iou, "free_iou": m.free.iou, "wall_f1": m.boundary.f1,
+        "accuracy": m.accuracy, "scored_cells": m.scored_cells,
+    })
+}
+
+/// `--reference` / `--truth`: the ATE of `traj`, and the raw map (and `map_clean.yaml` in the
+/// output, if cleaned) against the true map; printed, and returned for `report.json`.
+fn score_against_truth(
+    args: &Args,
+    traj: &Trajectory,
+    grid: &TrinaryGrid,
+) -> anyhow::Result<Option<serde_json::Value>> {
+    let Some(reference_path) = &args.reference else {
+        return Ok(None);
+    };
+    let reference = Trajectory::read(reference_path)?;
+    let a = ate(traj, &reference, args.tolerance)
+        .with_context(|| format!("ATE against {}", reference_path.display()))?;
+    println!(
+        "ATE after SE(2) alignment over {} poses: rmse {:.4} m, mean {:.4}, max {:.4}, heading rmse {:.3}°",
+        a.pairs, a.rmse, a.mean, a.max, a.rot_rmse_deg
+    );
+    let mut out = serde_json::json!({
+        "ate": { "pairs": a.pairs, "rmse": a.rmse, "mean": a.mean, "median": a.median,
+                 "max": a.max, "rot_rmse_deg": a.rot_rmse_deg,
+                 "alignment": [a.alignment.x, a.alignment.y, a.alignment.yaw] },
+    });
+    let Some(truth_path) = &args.truth else {
+        return Ok(Some(out));
+    };
+    let truth = load_map(truth_path)?.to_trinary();
+    let opts = MetricsOptions::default();
+    let raw = map_vs_truth(grid, &truth, &a.alignment, &opts)
+        .with_context(|| format!("scoring the map against {}", truth_path.display()))?;
+    println!(
+        "| map vs {} | occupied IoU | free IoU | wall F1 (1 cell) |",
+        truth_path.display()
+    );
+    println!("|---|---|---|---|");
+    println!(
+        "| raw | {:.3} | {:.3} | {:.3} |",
+        raw.occupied.iou, raw.free.iou, raw.boundary.f1
+    );
+    out["truth"] =
+        serde_json::json!({ "map": truth_path.display().to_string(), "raw": scores_json(&raw) });
+    let clean_path = args.out.join("map_clean.yaml");
+    if args.model.is_some() && clean_path.is_file() {
+        let clean = load_map(&clean_path)?.to_trinary();
+        let c = map_vs_truth(&clean, &truth, &a.alignment, &opts)?;
+        println!(
+            "| cleaned | {:.3} | {:.3} | {:.3} |",
+            c.occupied.iou, c.free.iou, c.boundary.f1
+        );
+        out["truth"]["clean"] = scores_json(&c);
+    }
+    Ok(Some(out))
+}
+
 pub fn run(args: Args) -> anyhow::Result<()> {
+    // Fail before mapping, not after, when a file to score against is missing.
+    for p in args.reference.iter().chain(&args.truth) {
+        anyhow::ensure!(p.is_file(), "{}: no such file", p.display());
+    }
     if args.log.is_dir() {
         return map_clouds(&args);
     }
@@ -144,6 +220,9 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         "realtime_factor": duration / map_s.max(1e-9),
         "odometry_noise": args.add_odometry_noise.then_some(serde_json::to_value(noise)?),
     });
+    if let Some(t) = score_against_truth(&args, &traj, &grid)? {
+        report["ground_truth"] = t;
+    }
     if let Some(rel) = &args.relations {
         let rels = read_relations(rel)?;
         let r = relations_error(&rels, &traj, args.time_offset, args.tolerance)?;
@@ -222,7 +301,16 @@ fn map_clouds(args: &Args) -> anyhow::Result<()> {
         grid.height()
     );
     if let Some(model) = &args.model {
-        BackgroundCleaner::spawn(model, &args.out).finish(grid)?;
+        BackgroundCleaner::spawn(model, &args.out).finish(grid.clone())?;
+    }
+    if let Some(t) = score_against_truth(args, &run.mapper.trajectory(), &grid)? {
+        // The pipeline wrote report.json; add the scores to it.
+        let path = args.out.join("report.json");
+        let mut report: serde_json::Value = serde_json::from_slice(
+            &std::fs::read(&path).with_context(|| format!("reading {}", path.display()))?,
+        )?;
+        report["ground_truth"] = t;
+        write_atomic(&path, serde_json::to_string_pretty(&report)?.as_bytes())?;
     }
     Ok(())
 }

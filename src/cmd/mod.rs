@@ -11,5 +11,6 @@ pub mod info;
 pub mod map;
 pub mod render;
 pub mod simulate;
+pub mod simulate_3d;
 pub mod train;
 pub mod train_agent;

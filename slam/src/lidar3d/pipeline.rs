@@ -78,7 +78,11 @@ pub struct CloudRun {
 }
 
 /// Turns one cloud at its DLO pose into the 2-D mapper's `LaserScan` (bin centres as beam
-/// angles; empty bins get `range_max`, i.e. "no return").
+/// angles). Only a bin whose band points all lay beyond `range_max` is a "no return" (a free ray
+/// in the mapper); a bin with nothing in the band, or only points closer than `range_min`, is
+/// NaN: no update at all. A 3-D sensor leaves a bin empty mostly where a surface is closer than
+/// its own minimum range (a robot passing a wall or a door frame blanks a whole sector), and a
+/// free ray there would clear space straight through the wall.
 pub fn to_laser_scan(
     points: &[[f32; 3]],
     world_from_sensor: &Isometry3<f64>,
@@ -91,7 +95,15 @@ pub fn to_laser_scan(
         ranges: s
             .ranges
             .iter()
-            .map(|r| if r.is_finite() { *r } else { no_return })
+            .map(|&r| {
+                if r.is_finite() {
+                    r
+                } else if r == f32::INFINITY {
+                    no_return
+                } else {
+                    f32::NAN
+                }
+            })
             .collect(),
         angle_min: s.angle_min + 0.5 * s.angle_increment,
         angle_increment: s.angle_increment,

@@ -35,7 +35,9 @@ impl Default for ScanParams {
 }
 
 /// A `sensor_msgs/LaserScan`: bin `i` covers azimuths `[angle_min + i·inc, angle_min + (i+1)·inc)`
-/// and holds the nearest return in it, `+∞` where none.
+/// and holds the nearest return in it within `[range_min, range_max]`; without one, REP 117's
+/// codes: `−∞` when the band's only points were closer than `range_min`, `+∞` when they were all
+/// beyond `range_max` (no return within range), NaN when the band had no point at all.
 #[derive(Clone, Debug, PartialEq)]
 pub struct LaserScan {
     pub angle_min: f64,
@@ -52,7 +54,8 @@ impl LaserScan {
     }
 
     /// Beam end points in the world for `world_from_sensor` and whether each is a return;
-    /// empty bins become free rays of length `free_range` (skipped when `free_range <= 0`).
+    /// `+∞` bins (nothing within range) become free rays of length `free_range` (skipped when
+    /// `free_range <= 0`); `−∞` and NaN bins say nothing and are skipped.
     /// This is the input of `ogm::LogOddsGrid::insert_scan`.
     pub fn endpoints(
         &self,
@@ -65,7 +68,7 @@ impl LaserScan {
             let a = self.angle(i);
             let (r, h) = if r.is_finite() {
                 (r as f64, true)
-            } else if free_range > 0.0 {
+            } else if r == f32::INFINITY && free_range > 0.0 {
                 (free_range, false)
             } else {
                 continue;
@@ -97,7 +100,7 @@ pub fn cloud_to_scan(
 ) -> LaserScan {
     let n = p.bins.max(1);
     let inc = 2.0 * PI / n as f64;
-    let mut ranges = vec![f32::INFINITY; n];
+    let mut ranges = vec![f32::NAN; n];
     for q in points {
         if !q.iter().all(|v| v.is_finite()) {
             continue;
@@ -107,11 +110,23 @@ pub fn cloud_to_scan(
             continue;
         }
         let r = v.x.hypot(v.y);
-        if r < p.range_min || r > p.range_max {
+        let Some(i) = azimuth_bin(v.y.atan2(v.x), n) else {
             continue;
-        }
-        if let Some(i) = azimuth_bin(v.y.atan2(v.x), n) {
-            ranges[i] = ranges[i].min(r as f32);
+        };
+        let b = &mut ranges[i];
+        if r < p.range_min {
+            // Something is there, too close to range: unless a real return is, say so.
+            if !b.is_finite() {
+                *b = f32::NEG_INFINITY;
+            }
+        } else if r > p.range_max {
+            if b.is_nan() {
+                *b = f32::INFINITY;
+            }
+        } else if b.is_finite() {
+            *b = b.min(r as f32);
+        } else {
+            *b = r as f32;
         }
     }
     LaserScan {
