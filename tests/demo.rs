@@ -42,7 +42,7 @@ fn demo_runs_every_stage_and_writes_the_report() {
             pictures += 1;
         }
     }
-    assert!(pictures >= 9, "{pictures} pictures in\n{report}");
+    assert!(pictures >= 10, "{pictures} pictures in\n{report}");
     assert!(report.contains("fd_random_inception"), "{report}");
     assert!(report.contains("× real time"), "{report}");
     // The exploration table scores all three policies on every bundled plan.

@@ -192,6 +192,7 @@ fn simulated_vlp16_survey_maps_and_scores_against_the_plan() {
     );
     let report: serde_json::Value =
         serde_json::from_slice(&std::fs::read(out.join("report.json")).unwrap()).unwrap();
+    assert!(out.join("map_on_truth.png").is_file());
     let gt = &report["ground_truth"];
     let ate = gt["ate"]["rmse"].as_f64().unwrap();
     let pairs = gt["ate"]["pairs"].as_u64().unwrap() as usize;

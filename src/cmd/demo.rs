@@ -464,6 +464,10 @@ fn report_markdown(args: &Args, stages: &[Stage], total: f64) -> String {
         ("survey3d/truth.png", "the plan and the true path"),
         ("map3d/map.png", "3-D front end map with trajectory"),
         ("map3d/map_clean.png", "GAN-cleaned"),
+        (
+            "map3d/map_on_truth.png",
+            "the map placed on the plan as scored (red: the plan's walls)",
+        ),
     ] {
         if out.join(file).exists() {
             let _ = writeln!(md, "![{caption}]({file})\n");

@@ -112,6 +112,12 @@ fn score_against_truth(
         "| raw | {:.3} | {:.3} | {:.3} |",
         raw.occupied.iou, raw.free.iou, raw.boundary.f1
     );
+    on_truth_png(
+        grid,
+        &truth,
+        &a.alignment,
+        &args.out.join("map_on_truth.png"),
+    )?;
     out["truth"] =
         serde_json::json!({ "map": truth_path.display().to_string(), "raw": scores_json(&raw) });
     let clean_path = args.out.join("map_clean.yaml");
@@ -123,8 +129,44 @@ fn score_against_truth(
             c.occupied.iou, c.free.iou, c.boundary.f1
         );
         out["truth"]["clean"] = scores_json(&c);
+        on_truth_png(
+            &clean,
+            &truth,
+            &a.alignment,
+            &args.out.join("map_clean_on_truth.png"),
+        )?;
     }
     Ok(Some(out))
+}
+
+/// A picture of `map` placed on the truth's cells (as it is scored), the truth's walls drawn
+/// over it in red: black walls are mapped walls off the plan's.
+fn on_truth_png(
+    map: &TrinaryGrid,
+    truth: &TrinaryGrid,
+    reference_from_estimate: &ogm::Pose2,
+    path: &Path,
+) -> anyhow::Result<()> {
+    let placed = map.resampled(
+        *truth.meta(),
+        &reference_from_estimate.inverse(),
+        ogm::Cell::Unknown,
+    );
+    let walls = truth
+        .iter_cells()
+        .filter(|(_, c)| **c == ogm::Cell::Occupied)
+        .map(|((ix, iy), _)| truth.meta().cell_center(ix, iy))
+        .collect();
+    write_png_preview(
+        path,
+        &placed,
+        &[Overlay::Points {
+            points: walls,
+            color: [220, 30, 30],
+            radius: 0,
+        }],
+    )?;
+    Ok(())
 }
 
 pub fn run(args: Args) -> anyhow::Result<()> {
