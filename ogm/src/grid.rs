@@ -135,7 +135,6 @@ impl<T: Clone> Grid<T> {
         }
     }
 
-    /// A grid of the same geometry whose cells are `f(cell)`.
     /// This grid sampled onto `meta`'s cells (nearest neighbour at each cell centre), where
     /// `self_from_meta` moves a point of `meta`'s world frame into this grid's world frame
     /// (identity when both grids share one world); cells falling outside this grid get `fill`.
@@ -154,6 +153,7 @@ impl<T: Clone> Grid<T> {
         Grid { meta, data }
     }
 
+    /// A grid of the same geometry whose cells are `f(cell)`.
     pub fn map<U>(&self, f: impl Fn(&T) -> U) -> Grid<U> {
         Grid {
             meta: self.meta,

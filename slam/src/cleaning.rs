@@ -25,7 +25,7 @@ pub enum CleaningError {
 /// at the end.
 pub struct BackgroundCleaner {
     tx: mpsc::SyncSender<Option<TrinaryGrid>>,
-    handle: JoinHandle<Result<(), CleaningError>>,
+    handle: JoinHandle<Result<Option<TrinaryGrid>, CleaningError>>,
 }
 
 impl BackgroundCleaner {
@@ -46,10 +46,10 @@ impl BackgroundCleaner {
                 save_map(out.join("map_clean.yaml"), &clean, &SaveOptions::default())?;
                 last = Some(clean);
             }
-            if let Some(clean) = last {
-                write_png_preview(out.join("map_clean.png"), &clean, &[])?;
+            if let Some(clean) = &last {
+                write_png_preview(out.join("map_clean.png"), clean, &[])?;
             }
-            Ok(())
+            Ok(last)
         });
         BackgroundCleaner { tx, handle }
     }
@@ -59,8 +59,9 @@ impl BackgroundCleaner {
         let _ = self.tx.try_send(Some(grid));
     }
 
-    /// Clean the final map (waiting for the thread) and stop.
-    pub fn finish(self, grid: TrinaryGrid) -> Result<(), CleaningError> {
+    /// Clean the final map (waiting for the thread) and stop; returns that cleaned map (`None`
+    /// only if the thread took no snapshot at all).
+    pub fn finish(self, grid: TrinaryGrid) -> Result<Option<TrinaryGrid>, CleaningError> {
         let _ = self.tx.send(Some(grid));
         let _ = self.tx.send(None);
         drop(self.tx);

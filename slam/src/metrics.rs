@@ -297,19 +297,20 @@ pub fn ate(
 /// Scores `map` (in the estimate's frame) against `truth` (in the reference's frame) over the
 /// cells the truth knows, after moving the map by `reference_from_estimate` (an
 /// [`AteReport::alignment`]): the map is resampled onto the truth's cells (nearest neighbour),
-/// cells outside it count as unknown.
+/// cells outside it count as unknown. Returns the scores and the map as placed and scored.
 pub fn map_vs_truth(
     map: &TrinaryGrid,
     truth: &TrinaryGrid,
     reference_from_estimate: &Pose2,
     opts: &MetricsOptions,
-) -> Result<MapMetrics, MetricsError> {
+) -> Result<(MapMetrics, TrinaryGrid), MetricsError> {
     let placed = map.resampled(
         *truth.meta(),
         &reference_from_estimate.inverse(),
         Cell::Unknown,
     );
-    Ok(compare(&placed, truth, Some(&known_mask(truth)), opts)?)
+    let metrics = compare(&placed, truth, Some(&known_mask(truth)), opts)?;
+    Ok((metrics, placed))
 }
 
 #[cfg(test)]
@@ -469,12 +470,12 @@ mod tests {
         let map_meta = GridMeta::new(40, 50, 0.1, Pose2::new(2.0, 2.0, 0.0));
         let map = truth.resampled(map_meta, &world_from_map, Cell::Unknown);
         let opts = MetricsOptions::default();
-        let placed = map_vs_truth(&map, &truth, &world_from_map, &opts).unwrap();
+        let (placed, _) = map_vs_truth(&map, &truth, &world_from_map, &opts).unwrap();
         assert!(placed.free.iou > 0.99, "{:?}", placed.free);
         assert!(placed.occupied.iou > 0.95, "{:?}", placed.occupied);
         assert!(placed.boundary.f1 > 0.99, "{:?}", placed.boundary);
         // Without the alignment the same map scores badly.
-        let unplaced = map_vs_truth(&map, &truth, &Pose2::default(), &opts).unwrap();
+        let (unplaced, _) = map_vs_truth(&map, &truth, &Pose2::default(), &opts).unwrap();
         assert!(unplaced.free.iou < 0.05, "{:?}", unplaced.free);
     }
 }

@@ -74,12 +74,14 @@ fn scores_json(m: &MapMetrics) -> serde_json::Value {
     })
 }
 
-/// `--reference` / `--truth`: the ATE of `traj`, and the raw map (and `map_clean.yaml` in the
-/// output, if cleaned) against the true map; printed, and returned for `report.json`.
+/// `--reference` / `--truth`: the ATE of `traj`, and the raw map `grid` (and the cleaned map,
+/// if any) against the true map; printed, pictured (`map_on_truth.png`,
+/// `map_clean_on_truth.png`), and returned for `report.json`.
 fn score_against_truth(
     args: &Args,
     traj: &Trajectory,
     grid: &TrinaryGrid,
+    clean: Option<&TrinaryGrid>,
 ) -> anyhow::Result<Option<serde_json::Value>> {
     let Some(reference_path) = &args.reference else {
         return Ok(None);
@@ -100,73 +102,41 @@ fn score_against_truth(
         return Ok(Some(out));
     };
     let truth = load_map(truth_path)?.to_trinary();
-    let opts = MetricsOptions::default();
-    let raw = map_vs_truth(grid, &truth, &a.alignment, &opts)
-        .with_context(|| format!("scoring the map against {}", truth_path.display()))?;
+    // The truth's walls, drawn in red over each placed map.
+    let walls: Vec<(f64, f64)> = truth
+        .iter_cells()
+        .filter(|(_, c)| **c == ogm::Cell::Occupied)
+        .map(|((ix, iy), _)| truth.meta().cell_center(ix, iy))
+        .collect();
     println!(
         "| map vs {} | occupied IoU | free IoU | wall F1 (1 cell) |",
         truth_path.display()
     );
     println!("|---|---|---|---|");
-    println!(
-        "| raw | {:.3} | {:.3} | {:.3} |",
-        raw.occupied.iou, raw.free.iou, raw.boundary.f1
-    );
-    on_truth_png(
-        grid,
-        &truth,
-        &a.alignment,
-        &args.out.join("map_on_truth.png"),
-    )?;
-    out["truth"] =
-        serde_json::json!({ "map": truth_path.display().to_string(), "raw": scores_json(&raw) });
-    let clean_path = args.out.join("map_clean.yaml");
-    if args.model.is_some() && clean_path.is_file() {
-        let clean = load_map(&clean_path)?.to_trinary();
-        let c = map_vs_truth(&clean, &truth, &a.alignment, &opts)?;
+    out["truth"] = serde_json::json!({ "map": truth_path.display().to_string() });
+    for (key, label, map, png) in [
+        ("raw", "raw", Some(grid), "map_on_truth.png"),
+        ("clean", "cleaned", clean, "map_clean_on_truth.png"),
+    ] {
+        let Some(map) = map else { continue };
+        let (m, placed) = map_vs_truth(map, &truth, &a.alignment, &MetricsOptions::default())
+            .with_context(|| format!("scoring the {label} map against {}", truth_path.display()))?;
         println!(
-            "| cleaned | {:.3} | {:.3} | {:.3} |",
-            c.occupied.iou, c.free.iou, c.boundary.f1
+            "| {label} | {:.3} | {:.3} | {:.3} |",
+            m.occupied.iou, m.free.iou, m.boundary.f1
         );
-        out["truth"]["clean"] = scores_json(&c);
-        on_truth_png(
-            &clean,
-            &truth,
-            &a.alignment,
-            &args.out.join("map_clean_on_truth.png"),
+        out["truth"][key] = scores_json(&m);
+        write_png_preview(
+            args.out.join(png),
+            &placed,
+            &[Overlay::Points {
+                points: walls.clone(),
+                color: [220, 30, 30],
+                radius: 0,
+            }],
         )?;
     }
     Ok(Some(out))
-}
-
-/// A picture of `map` placed on the truth's cells (as it is scored), the truth's walls drawn
-/// over it in red: black walls are mapped walls off the plan's.
-fn on_truth_png(
-    map: &TrinaryGrid,
-    truth: &TrinaryGrid,
-    reference_from_estimate: &ogm::Pose2,
-    path: &Path,
-) -> anyhow::Result<()> {
-    let placed = map.resampled(
-        *truth.meta(),
-        &reference_from_estimate.inverse(),
-        ogm::Cell::Unknown,
-    );
-    let walls = truth
-        .iter_cells()
-        .filter(|(_, c)| **c == ogm::Cell::Occupied)
-        .map(|((ix, iy), _)| truth.meta().cell_center(ix, iy))
-        .collect();
-    write_png_preview(
-        path,
-        &placed,
-        &[Overlay::Points {
-            points: walls,
-            color: [220, 30, 30],
-            radius: 0,
-        }],
-    )?;
-    Ok(())
 }
 
 pub fn run(args: Args) -> anyhow::Result<()> {
@@ -247,9 +217,10 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         grid.height(),
         cfg.resolution
     );
-    if let Some(c) = cleaner {
-        c.finish(grid.clone())?;
-    }
+    let clean = match cleaner {
+        Some(c) => c.finish(grid.clone())?,
+        None => None,
+    };
     let mut report = serde_json::json!({
         "log": args.log.display().to_string(),
         "scans": stats.scans_seen,
@@ -262,7 +233,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         "realtime_factor": duration / map_s.max(1e-9),
         "odometry_noise": args.add_odometry_noise.then_some(serde_json::to_value(noise)?),
     });
-    if let Some(t) = score_against_truth(&args, &traj, &grid)? {
+    if let Some(t) = score_against_truth(&args, &traj, &grid, clean.as_ref())? {
         report["ground_truth"] = t;
     }
     if let Some(rel) = &args.relations {
@@ -342,10 +313,11 @@ fn map_clouds(args: &Args) -> anyhow::Result<()> {
         grid.width(),
         grid.height()
     );
-    if let Some(model) = &args.model {
-        BackgroundCleaner::spawn(model, &args.out).finish(grid.clone())?;
-    }
-    if let Some(t) = score_against_truth(args, &run.mapper.trajectory(), &grid)? {
+    let clean = match &args.model {
+        Some(model) => BackgroundCleaner::spawn(model, &args.out).finish(grid.clone())?,
+        None => None,
+    };
+    if let Some(t) = score_against_truth(args, &run.mapper.trajectory(), &grid, clean.as_ref())? {
         // The pipeline wrote report.json; add the scores to it.
         let path = args.out.join("report.json");
         let mut report: serde_json::Value = serde_json::from_slice(
