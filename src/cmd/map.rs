@@ -103,11 +103,15 @@ fn score_against_truth(
     };
     let truth = load_map(truth_path)?.to_trinary();
     // The truth's walls, drawn in red over each placed map.
-    let walls: Vec<(f64, f64)> = truth
-        .iter_cells()
-        .filter(|(_, c)| **c == ogm::Cell::Occupied)
-        .map(|((ix, iy), _)| truth.meta().cell_center(ix, iy))
-        .collect();
+    let walls = [Overlay::Points {
+        points: truth
+            .iter_cells()
+            .filter(|(_, c)| **c == ogm::Cell::Occupied)
+            .map(|((ix, iy), _)| truth.meta().cell_center(ix, iy))
+            .collect(),
+        color: [220, 30, 30],
+        radius: 0,
+    }];
     println!(
         "| map vs {} | occupied IoU | free IoU | wall F1 (1 cell) |",
         truth_path.display()
@@ -126,15 +130,7 @@ fn score_against_truth(
             m.occupied.iou, m.free.iou, m.boundary.f1
         );
         out["truth"][key] = scores_json(&m);
-        write_png_preview(
-            args.out.join(png),
-            &placed,
-            &[Overlay::Points {
-                points: walls.clone(),
-                color: [220, 30, 30],
-                radius: 0,
-            }],
-        )?;
+        write_png_preview(args.out.join(png), &placed, &walls)?;
     }
     Ok(Some(out))
 }
