@@ -1,7 +1,7 @@
 //! Per-shape timing of Flex's conv2d against `gan::nets::conv2d_gemm`, forward + backward, at
 //! the shapes of the `cpu-small` nets. `cargo run --release -p gan --example conv_probe`
 use burn::tensor::{Device, Distribution, Tensor};
-use gan::nets::conv2d_gemm;
+use gan::nets::{conv2d_gemm, conv2d_rows};
 
 mod common;
 use common::process_cpu_s;
@@ -60,6 +60,12 @@ fn main() {
                         .narrow(1, 0, co)
                     }
                     3 => gan::nets::conv_forward(&conv, xi),
+                    4 => conv2d_rows(
+                        xi,
+                        conv.weight.val(),
+                        conv.bias.as_ref().map(|b| b.val()),
+                        pad,
+                    ),
                     _ => conv.forward(xi),
                 };
                 if bwd {
@@ -76,8 +82,9 @@ fn main() {
         let (ff, fb, gf, gb) = (run(0, false), run(0, true), run(1, false), run(1, true));
         let (pf, pb) = (run(2, false), run(2, true));
         let (af, ab) = (run(3, false), run(3, true));
+        let (rf, rb) = (run(4, false), run(4, true));
         println!(
-            "b{b} {ci:>3}->{co:<3} k{k} p{pad} {side:>3}²: flex fwd {ff:6.2} fwd+bwd {fb:6.2} | gemm fwd {gf:6.2} fwd+bwd {gb:6.2} | co17 fwd {pf:6.2} fwd+bwd {pb:6.2} | auto fwd {af:6.2} fwd+bwd {ab:6.2} ms cpu (wreq {})",
+            "b{b} {ci:>3}->{co:<3} k{k} p{pad} {side:>3}²: flex fwd {ff:6.2} fwd+bwd {fb:6.2} | gemm fwd {gf:6.2} fwd+bwd {gb:6.2} | co17 fwd {pf:6.2} fwd+bwd {pb:6.2} | rows fwd {rf:6.2} fwd+bwd {rb:6.2} | auto fwd {af:6.2} fwd+bwd {ab:6.2} ms cpu (wreq {})",
             conv.weight.val().is_require_grad()
         );
     }

@@ -88,6 +88,52 @@ pub fn conv2d_gemm(
     y.reshape([co, b, ho, wo]).swap_dims(0, 1)
 }
 
+/// A stride-1 conv with zero padding `pad` as the `k` width-shifted views of the padded input
+/// stacked to `[Ci·k, B·Hp·Wo]`, one matmul with the weight as `[Co·k, Ci·k]` (rows: output
+/// channel and kernel row), and the sum of the `k` height-shifted row blocks of that product.
+///
+/// Same math as `Conv2d::forward` (test `conv_paths_match_flex_conv`). It materialises
+/// `(Ci + Co)·k` values per output pixel where im2col ([`conv2d_gemm`], and Flex's own conv)
+/// materialises `Ci·k²`, and its backward is two matmuls plus scatters of that size: for CUT's
+/// 7×7 head (16 → 1 channels) 7× less memory traffic, which is what that conv is bound by.
+pub fn conv2d_rows(
+    x: Tensor<4>,
+    weight: Tensor<4>,
+    bias: Option<Tensor<1>>,
+    pad: usize,
+) -> Tensor<4> {
+    let [b, ci, h, w] = x.dims();
+    let [co, _, k, _] = weight.dims();
+    let (hp, wp) = (h + 2 * pad, w + 2 * pad);
+    let (ho, wo) = (hp + 1 - k, wp + 1 - k);
+    let x = x.swap_dims(0, 1);
+    let x = if pad > 0 {
+        x.pad([(pad, pad), (pad, pad)], PadMode::Constant(0.0))
+    } else {
+        x
+    };
+    let taps = (0..k)
+        .map(|kx| x.clone().slice([0..ci, 0..b, 0..hp, kx..kx + wo]))
+        .collect();
+    // [Ci, k, B, Hp, Wo]: row ci·k + kx, as the columns of the weight's [Co, ky, Ci, kx] view.
+    let cols = Tensor::stack::<5>(taps, 1).reshape([ci * k, b * hp * wo]);
+    let z = weight
+        .swap_dims(1, 2)
+        .reshape([co * k, ci * k])
+        .matmul(cols)
+        .reshape([co, k, b, hp, wo]);
+    let mut y = z.clone().slice([0..co, 0..1, 0..b, 0..ho, 0..wo]);
+    for ky in 1..k {
+        y = y + z.clone().slice([0..co, ky..ky + 1, 0..b, ky..ky + ho, 0..wo]);
+    }
+    let y = y.reshape([co, b, ho, wo]);
+    let y = match bias {
+        Some(bias) => y + bias.reshape([co, 1, 1, 1]),
+        None => y,
+    };
+    y.swap_dims(0, 1)
+}
+
 /// Output channels a conv is widened to (zero filters, sliced off again) so that Flex computes
 /// its weight gradient with im2col + gemm rather than its small-channel direct path.
 const WIDE_OUT: usize = 17;
@@ -109,6 +155,9 @@ const GEMM_MAX_COLS: usize = 1 << 21;
 /// output row: CUT's 32→16 up-conv at 96² takes 130 ms forward + backward, 37 ms widened.
 /// Per shape, measured on the 2-core box (`examples/conv_probe.rs`):
 /// * no weight gradient (inference, the frozen D): Flex's conv, the fastest forward;
+/// * no more outputs than inputs (residual blocks, up-convs, the heads of G and D):
+///   [`conv2d_rows`], which moves `(Ci + Co)·k` values per pixel instead of `Ci·k²` (the 7×7
+///   16 → 1 head at 102²: 127 → 46 ms; 32 → 16 at 96²: 110 → 55 ms);
 /// * im2col matrix ≤ [`GEMM_MAX_COLS`], or batch ≤ 4 with ≤ 16 outputs and ≤ 4 inputs:
 ///   [`conv2d_gemm`];
 /// * batch ≤ 4 with 8–16 output channels: widened to [`WIDE_OUT`] zero filters (sliced off
@@ -125,6 +174,9 @@ pub fn conv_forward(c: &Conv2d, x: Tensor<4>) -> Tensor<4> {
     };
     if !w.is_require_grad() || c.groups != 1 || c.stride != [1, 1] || c.dilation != [1, 1] {
         return c.forward(x);
+    }
+    if co <= ci {
+        return conv2d_rows(x, w, c.bias.as_ref().map(|b| b.val()), pad);
     }
     let [_, _, h, wd] = x.dims();
     let cols = ci * k * k * b * (h + 2 * pad + 1 - k) * (wd + 2 * pad + 1 - k);

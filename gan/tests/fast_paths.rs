@@ -66,11 +66,14 @@ fn check(b: usize, ci: usize, co: usize, k: usize, pad: usize, side: usize) {
 #[test]
 fn conv_paths_match_flex_conv() {
     check(2, 1, 16, 7, 0, 40); // im2col, ≤ 4 input channels (G stem)
-    check(2, 64, 64, 3, 0, 26); // im2col, small matrix (residual block)
+    check(2, 64, 64, 3, 0, 26); // rows (residual block)
     check(1, 16, 32, 4, 1, 48); // im2col, D layer (4×4, zero pad 1)
-    check(2, 32, 16, 3, 1, 96); // widened to 17 filters (G up-conv at 96²)
-    check(2, 16, 1, 7, 0, 102); // Flex's conv (head)
-    check(8, 16, 16, 3, 1, 64); // Flex's conv (batch > 4, large matrix)
+    check(2, 32, 16, 3, 1, 96); // rows (G up-conv at 96²)
+    check(2, 16, 1, 7, 0, 102); // rows (G head, 7×7)
+    check(1, 128, 1, 4, 1, 11); // rows (D head, 4×4, zero pad 1)
+    check(2, 16, 32, 3, 1, 96); // Flex's conv (more outputs, large matrix)
+    check(2, 8, 16, 3, 1, 128); // widened to 17 filters (8–16 outputs, large matrix)
+    check(8, 8, 16, 3, 1, 64); // Flex's conv (batch > 4, large matrix)
 }
 
 #[test]
