@@ -1,6 +1,6 @@
 //! Speed benchmark (not a test): CUT training iterations/s for presets and generator inference.
 //!
-//! `cargo run --release -p gan --example bench -- [--iters N] [--warmup W] CONFIG.json...`
+//! `cargo run --release -p gan --example bench -- [--iters N] [--warmup W] [--train-only] CONFIG.json...`
 //! Inputs are uniform random maps in [-1, 1], as `scripts/torch_cut_bench.py` and
 //! torch_cpu_bench.md use, so no data loading is timed. Prints one JSON line per measurement.
 use std::path::PathBuf;
@@ -50,12 +50,15 @@ fn random_data(size: usize, n: usize, seed: u64) -> Dataset {
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let mut iters = 10usize;
     let mut warmup = 3usize;
+    let mut train_only = false;
     let mut configs = Vec::new();
     let mut args = std::env::args().skip(1);
     while let Some(a) = args.next() {
         match a.as_str() {
             "--iters" => iters = args.next().ok_or("--iters N")?.parse()?,
             "--warmup" => warmup = args.next().ok_or("--warmup N")?.parse()?,
+            // For profiles of the iteration alone.
+            "--train-only" => train_only = true,
             _ => configs.push(PathBuf::from(a)),
         }
     }
@@ -93,6 +96,9 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             t.g.num_params(),
             t.d.num_params()
         );
+        if train_only {
+            continue;
+        }
         // Generator inference at 256² (the target) and at the model size.
         let d = Device::flex();
         let g = Generator::new(&cfg.model, InitType::Xavier, 0.02, &d);

@@ -89,7 +89,7 @@ pub fn conv2d_gemm(
 }
 
 /// A stride-1 conv with zero padding `pad` as the `k` width-shifted views of the padded input
-/// stacked to `[Ci·k, B·Hp·Wo]`, one matmul with the weight as `[Co·k, Ci·k]` (rows: output
+/// stacked to `[B, Ci·k, Hp·Wo]`, one matmul per image with the weight as `[Co·k, Ci·k]` (rows: output
 /// channel and kernel row), and the sum of the `k` height-shifted row blocks of that product.
 ///
 /// Same math as `Conv2d::forward` (test `conv_paths_match_flex_conv`). It materialises
@@ -106,32 +106,33 @@ pub fn conv2d_rows(
     let [co, _, k, _] = weight.dims();
     let (hp, wp) = (h + 2 * pad, w + 2 * pad);
     let (ho, wo) = (hp + 1 - k, wp + 1 - k);
-    let x = x.swap_dims(0, 1);
     let x = if pad > 0 {
         x.pad([(pad, pad), (pad, pad)], PadMode::Constant(0.0))
     } else {
         x
     };
     let taps = (0..k)
-        .map(|kx| x.clone().slice([0..ci, 0..b, 0..hp, kx..kx + wo]))
+        .map(|kx| x.clone().slice([0..b, 0..ci, 0..hp, kx..kx + wo]))
         .collect();
-    // [Ci, k, B, Hp, Wo]: row ci·k + kx, as the columns of the weight's [Co, ky, Ci, kx] view.
-    let cols = Tensor::stack::<5>(taps, 1).reshape([ci * k, b * hp * wo]);
+    // [B, Ci, k, Hp, Wo]: row ci·k + kx, as the columns of the weight's [Co, ky, Ci, kx] view;
+    // batch-major, so neither end needs a batch/channel transpose.
+    let cols = Tensor::stack::<5>(taps, 2).reshape([b, ci * k, hp * wo]);
     let z = weight
         .swap_dims(1, 2)
-        .reshape([co * k, ci * k])
+        .reshape([1, co * k, ci * k])
         .matmul(cols)
-        .reshape([co, k, b, hp, wo]);
-    let mut y = z.clone().slice([0..co, 0..1, 0..b, 0..ho, 0..wo]);
+        .reshape([b, co, k, hp, wo]);
+    let mut y = z.clone().slice([0..b, 0..co, 0..1, 0..ho, 0..wo]);
     for ky in 1..k {
-        y = y + z.clone().slice([0..co, ky..ky + 1, 0..b, ky..ky + ho, 0..wo]);
+        y = y + z
+            .clone()
+            .slice([0..b, 0..co, ky..ky + 1, ky..ky + ho, 0..wo]);
     }
-    let y = y.reshape([co, b, ho, wo]);
-    let y = match bias {
-        Some(bias) => y + bias.reshape([co, 1, 1, 1]),
+    let y = y.reshape([b, co, ho, wo]);
+    match bias {
+        Some(bias) => y + bias.reshape([1, co, 1, 1]),
         None => y,
-    };
-    y.swap_dims(0, 1)
+    }
 }
 
 /// Output channels a conv is widened to (zero filters, sliced off again) so that Flex computes
