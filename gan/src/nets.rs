@@ -48,6 +48,15 @@ pub(crate) fn conv(
     c
 }
 
+/// Zero padding by `pad` on both spatial axes (none for 0).
+fn zero_pad(x: Tensor<4>, pad: usize) -> Tensor<4> {
+    if pad > 0 {
+        x.pad([(pad, pad), (pad, pad)], PadMode::Constant(0.0))
+    } else {
+        x
+    }
+}
+
 /// A stride-1 conv with zero padding `pad` as im2col and one matmul: `W[Co, Ci·k²]` times the
 /// `k²` shifted views of the padded input stacked to `[Ci·k², B·Ho·Wo]`.
 ///
@@ -66,12 +75,7 @@ pub fn conv2d_gemm(
     let [co, _, k, _] = weight.dims();
     let (ho, wo) = (h + 2 * pad + 1 - k, w + 2 * pad + 1 - k);
     // Channels first, so the columns of all images form one matrix and one matmul covers the batch.
-    let x = x.swap_dims(0, 1);
-    let x = if pad > 0 {
-        x.pad([(pad, pad), (pad, pad)], PadMode::Constant(0.0))
-    } else {
-        x
-    };
+    let x = zero_pad(x.swap_dims(0, 1), pad);
     let mut taps = Vec::with_capacity(k * k);
     for ky in 0..k {
         for kx in 0..k {
@@ -106,11 +110,7 @@ pub fn conv2d_rows(
     let [co, _, k, _] = weight.dims();
     let (hp, wp) = (h + 2 * pad, w + 2 * pad);
     let (ho, wo) = (hp + 1 - k, wp + 1 - k);
-    let x = if pad > 0 {
-        x.pad([(pad, pad), (pad, pad)], PadMode::Constant(0.0))
-    } else {
-        x
-    };
+    let x = zero_pad(x, pad);
     let taps = (0..k)
         .map(|kx| x.clone().slice([0..b, 0..ci, 0..hp, kx..kx + wo]))
         .collect();
