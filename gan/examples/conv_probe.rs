@@ -1,4 +1,5 @@
-//! Per-shape timing of Flex's conv2d against `gan::nets::conv2d_gemm`, forward + backward, at
+//! Per-shape timing of Flex's conv2d against `gan::nets::conv2d_gemm`, the 17-filter widening,
+//! `gan::nets::conv2d_rows` and `conv_forward`'s choice, forward + backward, at
 //! the shapes of the `cpu-small` nets. `cargo run --release -p gan --example conv_probe`
 use burn::tensor::{Device, Distribution, Tensor};
 use gan::nets::{conv2d_gemm, conv2d_rows};

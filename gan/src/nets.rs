@@ -153,7 +153,8 @@ const GEMM_MAX_COLS: usize = 1 << 21;
 /// Why: Burn computes a conv's weight gradient as a conv over the swapped batch and channel
 /// axes, i.e. with `batch` input channels and a k×k output. With batch ≤ 4 and ≤ 16 output
 /// channels Flex sends that to its small-channel direct kernel, which vectorises along a k-wide
-/// output row: CUT's 32→16 up-conv at 96² takes 130 ms forward + backward, 37 ms widened.
+/// output row: CUT's 32→16 up-conv at 96² took 130 ms forward + backward, 37 ms widened (it
+/// now takes the row split, which avoids that weight-gradient conv altogether).
 /// Per shape, measured on the 2-core box (`examples/conv_probe.rs`):
 /// * no weight gradient (inference, the frozen D): Flex's conv, the fastest forward;
 /// * no more outputs than inputs (residual blocks, up-convs, the heads of G and D):
@@ -161,8 +162,9 @@ const GEMM_MAX_COLS: usize = 1 << 21;
 ///   16 → 1 head at 102²: 127 → 46 ms; 32 → 16 at 96²: 110 → 55 ms);
 /// * im2col matrix ≤ [`GEMM_MAX_COLS`], or batch ≤ 4 with ≤ 16 outputs and ≤ 4 inputs:
 ///   [`conv2d_gemm`];
-/// * batch ≤ 4 with 8–16 output channels: widened to [`WIDE_OUT`] zero filters (sliced off
-///   again), which costs at most 2× the forward but leaves the small-channel path;
+/// * batch ≤ 4 with 8–16 output channels (more than inputs, so not row-split): widened to
+///   [`WIDE_OUT`] zero filters (sliced off again), which costs at most 2× the forward but
+///   leaves the small-channel path;
 /// * otherwise Flex's conv.
 pub fn conv_forward(c: &Conv2d, x: Tensor<4>) -> Tensor<4> {
     let w = c.weight.val();
