@@ -67,6 +67,17 @@ fn main() {
                         conv.bias.as_ref().map(|b| b.val()),
                         pad,
                     ),
+                    5 => {
+                        let bias = conv.bias.as_ref().map(|b| b.val());
+                        gan::fused_conv::conv_rows(
+                            &xi,
+                            &conv.weight.val(),
+                            bias.as_ref(),
+                            pad,
+                            false,
+                        )
+                        .expect("a tracked weight on Flex")
+                    }
                     _ => conv.forward(xi),
                 };
                 if bwd {
@@ -84,8 +95,9 @@ fn main() {
         let (pf, pb) = (run(2, false), run(2, true));
         let (af, ab) = (run(3, false), run(3, true));
         let (rf, rb) = (run(4, false), run(4, true));
+        let (uf, ub) = (run(5, false), run(5, true));
         println!(
-            "b{b} {ci:>3}->{co:<3} k{k} p{pad} {side:>3}²: flex fwd {ff:6.2} fwd+bwd {fb:6.2} | gemm fwd {gf:6.2} fwd+bwd {gb:6.2} | co17 fwd {pf:6.2} fwd+bwd {pb:6.2} | rows fwd {rf:6.2} fwd+bwd {rb:6.2} | auto fwd {af:6.2} fwd+bwd {ab:6.2} ms cpu (wreq {})",
+            "b{b} {ci:>3}->{co:<3} k{k} p{pad} {side:>3}²: flex fwd {ff:6.2} fwd+bwd {fb:6.2} | gemm fwd {gf:6.2} fwd+bwd {gb:6.2} | co17 fwd {pf:6.2} fwd+bwd {pb:6.2} | rows fwd {rf:6.2} fwd+bwd {rb:6.2} | fused rows fwd {uf:6.2} fwd+bwd {ub:6.2} | auto fwd {af:6.2} fwd+bwd {ab:6.2} ms cpu (wreq {})",
             conv.weight.val().is_require_grad()
         );
     }

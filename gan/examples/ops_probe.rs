@@ -40,6 +40,13 @@ fn main() {
         let n = InstanceNormConfig::new(s[1]).with_affine(false).init(&dev);
         time("instance_norm", s, &|x| n.forward(x), &dev);
         time("relu", s, &|x| relu(x), &dev);
+        time("in+relu", s, &|x| relu(n.forward(x)), &dev);
+        time(
+            "fused in+relu",
+            s,
+            &|x| gan::fused::norm_act(&n, x, 0.0),
+            &dev,
+        );
         time(
             "reflect1",
             s,

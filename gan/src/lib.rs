@@ -12,6 +12,8 @@ pub mod clean;
 pub mod config;
 pub mod data;
 pub mod fid;
+pub mod fused;
+pub mod fused_conv;
 pub mod nce;
 pub mod nets;
 pub mod train;

@@ -6,6 +6,7 @@ use burn::tensor::activation::{log_softmax, relu, softmax};
 use burn::tensor::{Device, Int, Tensor, TensorData};
 use rand::Rng;
 use rand::seq::SliceRandom;
+use rayon::prelude::*;
 
 use crate::config::InitType;
 use crate::nets::initializer;
@@ -118,7 +119,7 @@ pub fn patch_nce_loss(q: Tensor<2>, k: Tensor<2>, batch: usize, tau: f64) -> Ten
 /// Per-row entropy of `softmax(scores)` for `scores: [B, N, N]`, computed stably as
 /// `logsumexp(z) − Σ softmax(z)·z`. Returns `[B, N]` on the host.
 ///
-/// Computed on the host in f64 from the score values: no gradient is needed, and one pass per
+/// Computed on the host in f64 from the score values, rows in parallel: no gradient is needed, and one pass per
 /// row replaces the five full-matrix tensor ops (max, exp, sum, log, softmax) it took on Flex.
 pub fn row_entropies(scores: Tensor<3>) -> Vec<Vec<f32>> {
     let [b, n, m] = scores.dims();
@@ -137,9 +138,12 @@ pub fn row_entropies(scores: Tensor<3>) -> Vec<Vec<f32>> {
         }
         (mx + sum.ln() - dot / sum) as f32
     };
+    // Rows in parallel (each row's sums stay sequential, so the values do not depend on the
+    // thread count).
     (0..b)
         .map(|i| {
             (0..n)
+                .into_par_iter()
                 .map(|r| {
                     let o = (i * n + r) * m;
                     v.get(o..o + m).map_or(f32::NAN, row_entropy)

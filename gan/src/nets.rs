@@ -9,6 +9,8 @@ use burn::tensor::ops::{ConvOptions, InterpolateMode, InterpolateOptions, PadMod
 use burn::tensor::{Device, Tensor, TensorData};
 
 use crate::config::{InitType, ModelConfig};
+use crate::fused::norm_act;
+use crate::fused_conv;
 
 /// Number of modules in CUT's `ResnetGenerator` sequential for `n_blocks` residual blocks.
 pub fn generator_len(n_blocks: usize) -> usize {
@@ -135,6 +137,12 @@ pub fn conv2d_rows(
     }
 }
 
+/// Input channels up to which a training conv keeps the composed im2col ([`conv2d_gemm`]) on
+/// Flex rather than the fused row split: with one input channel the row split's matmul output
+/// (`Co·k` rows) dwarfs its input, and im2col's `Ci·k²` columns are few (`conv_probe`: G's 7×7
+/// stem 29 ms composed im2col against 44 ms fused rows, forward + backward).
+const FUSED_MIN_IN: usize = 4;
+
 /// Output channels a conv is widened to (zero filters, sliced off again) so that Flex computes
 /// its weight gradient with im2col + gemm rather than its small-channel direct path.
 const WIDE_OUT: usize = 17;
@@ -145,6 +153,32 @@ const WIDE_OUT: usize = 17;
 /// `examples/conv_probe.rs`: 64→64 at 24² 7.0 → 5.5 ms, 32→64 at 48² 15 → 13 ms forward +
 /// backward, 64→32 at 48², 2.7 M elements, no gain).
 const GEMM_MAX_COLS: usize = 1 << 21;
+
+/// The zero padding of `c` when it is a plain stride-1 conv whose weight is being trained: the
+/// convs [`conv_forward`] and [`conv_reflect`] may reformulate.
+fn trainable_pad(c: &Conv2d) -> Option<usize> {
+    let pad = match c.padding {
+        PaddingConfig2d::Valid => 0,
+        PaddingConfig2d::Explicit(t, l, bo, r) if t == l && t == bo && t == r => t,
+        _ => return None,
+    };
+    let plain = c.groups == 1 && c.stride == [1, 1] && c.dilation == [1, 1];
+    (plain && c.weight.val().is_require_grad()).then_some(pad)
+}
+
+/// `conv_forward(c, reflect(x, p))` for a conv without padding of its own. When training on
+/// Flex the reflection is read inside the fused row split (`fused_conv`), which saves the
+/// padded copy and its backward (two concatenations, then slices of the gradient).
+pub fn conv_reflect(c: &Conv2d, x: Tensor<4>, p: usize) -> Tensor<4> {
+    let w = c.weight.val();
+    if trainable_pad(c) == Some(0) && w.dims()[1] > FUSED_MIN_IN {
+        let bias = c.bias.as_ref().map(|b| b.val());
+        if let Some(y) = fused_conv::conv_rows(&x, &w, bias.as_ref(), p, true) {
+            return y;
+        }
+    }
+    conv_forward(c, reflect(x, p))
+}
 
 /// `c.forward(x)` for the stride-1, symmetric-zero-padding convs of these nets, choosing the
 /// formulation that trains fastest on Flex; every choice gives the same values and gradients to
@@ -170,13 +204,14 @@ pub fn conv_forward(c: &Conv2d, x: Tensor<4>) -> Tensor<4> {
     let w = c.weight.val();
     let [co, ci, k, _] = w.dims();
     let b = x.dims()[0];
-    let pad = match c.padding {
-        PaddingConfig2d::Valid => 0,
-        PaddingConfig2d::Explicit(t, l, bo, r) if t == l && t == bo && t == r => t,
-        _ => return c.forward(x),
-    };
-    if !w.is_require_grad() || c.groups != 1 || c.stride != [1, 1] || c.dilation != [1, 1] {
+    let Some(pad) = trainable_pad(c) else {
         return c.forward(x);
+    };
+    if ci > FUSED_MIN_IN {
+        let bias = c.bias.as_ref().map(|b| b.val());
+        if let Some(y) = fused_conv::conv_rows(&x, &w, bias.as_ref(), pad, false) {
+            return y;
+        }
     }
     if co <= ci {
         return conv2d_rows(x, w, c.bias.as_ref().map(|b| b.val()), pad);
@@ -232,6 +267,10 @@ pub fn reflect(x: Tensor<4>, p: usize) -> Tensor<4> {
 
 /// CUT `Downsample(filt_size=3)`: reflect-pad 1, depthwise [1,2,1]⊗[1,2,1]/16 blur, stride 2.
 pub fn blur_down(x: Tensor<4>) -> Tensor<4> {
+    // Training on Flex: one fused op (no padded copy; a direct 9-tap gather and its transpose).
+    if let Some(y) = crate::fused::blur_down(&x) {
+        return y;
+    }
     let [_, c, _, _] = x.dims();
     let f = [1.0f32, 2.0, 1.0];
     let mut k = Vec::with_capacity(9 * c);
@@ -277,11 +316,8 @@ impl ResnetBlock {
     }
 
     pub fn forward(&self, x: Tensor<4>) -> Tensor<4> {
-        let h = relu(
-            self.n1
-                .forward(conv_forward(&self.c1, reflect(x.clone(), 1))),
-        );
-        x + self.n2.forward(conv_forward(&self.c2, reflect(h, 1)))
+        let h = norm_act(&self.n1, conv_reflect(&self.c1, x.clone(), 1), 0.0);
+        x + norm_act(&self.n2, conv_reflect(&self.c2, h, 1), 1.0)
     }
 }
 
@@ -375,17 +411,10 @@ impl Generator {
 
     /// The full pass, also returning the outputs of `layers` (CUT's `forward(x, layers)`).
     pub fn forward_with_taps(&self, x: Tensor<4>, layers: &[usize]) -> (Tensor<4>, Vec<Tensor<4>>) {
-        let mut feats = Vec::with_capacity(layers.len());
         let input = (self.input_skip != 0.0).then(|| x.clone());
         let last = self.n_layers() - 1;
-        let mut x = x;
-        for i in 0..last {
-            x = self.layer(i, x);
-            if layers.contains(&i) {
-                feats.push(x.clone());
-            }
-        }
-        x = self.output(x, input);
+        let (x, mut feats) = self.run(x, layers, last);
+        let x = self.output(x, input);
         if layers.contains(&last) {
             feats.push(x.clone());
         }
@@ -394,18 +423,52 @@ impl Generator {
 
     /// CUT's `encode_only` pass: the outputs of `layers` (ascending), stopping after the last.
     pub fn encode(&self, x: Tensor<4>, layers: &[usize]) -> Vec<Tensor<4>> {
-        let mut feats = Vec::with_capacity(layers.len());
         let Some(&last) = layers.last() else {
-            return feats;
+            return Vec::new();
         };
+        self.run(x, layers, last.min(self.n_layers() - 1) + 1).1
+    }
+
+    /// Layers `0..end`, with the outputs of those in `layers`. A norm followed by its ReLU runs
+    /// as one [`norm_act`], and the head's reflect pad and conv as one [`conv_reflect`], unless
+    /// the first layer's own output is tapped.
+    fn run(&self, x: Tensor<4>, layers: &[usize], end: usize) -> (Tensor<4>, Vec<Tensor<4>>) {
+        let mut feats = Vec::with_capacity(layers.len());
         let mut x = x;
-        for i in 0..=last.min(self.n_layers() - 1) {
-            x = self.layer(i, x);
+        let mut i = 0;
+        while i < end {
+            let pair = i + 1 < end && !layers.contains(&i);
+            let head_pad = i == self.blocks.len() + 20;
+            match self.norm_before_relu(i).filter(|_| pair) {
+                Some(n) => {
+                    x = norm_act(n, x, 0.0);
+                    i += 1;
+                }
+                None if pair && head_pad => {
+                    x = conv_reflect(&self.head, x, 3);
+                    i += 1;
+                }
+                None => x = self.layer(i, x),
+            }
             if layers.contains(&i) {
                 feats.push(x.clone());
             }
+            i += 1;
         }
-        feats
+        (x, feats)
+    }
+
+    /// The norm of layer `idx` when layer `idx + 1` is its ReLU.
+    fn norm_before_relu(&self, idx: usize) -> Option<&InstanceNorm> {
+        let nb = self.blocks.len();
+        match idx {
+            2 => Some(&self.stem_n),
+            5 => Some(&self.down1_n),
+            9 => Some(&self.down2_n),
+            i if i == 14 + nb => Some(&self.up1_n),
+            i if i == 18 + nb => Some(&self.up2_n),
+            _ => None,
+        }
     }
 
     /// Channels of the tapped tensors (needed to build the MLP head eagerly).
@@ -462,9 +525,9 @@ impl Discriminator {
     pub fn forward(&self, x: Tensor<4>) -> Tensor<4> {
         let mut h = blur_down(leaky_relu(conv_forward(&self.first, x), 0.2));
         for (c, n) in self.mids.iter().zip(&self.mid_norms) {
-            h = blur_down(leaky_relu(n.forward(conv_forward(c, h)), 0.2));
+            h = blur_down(norm_act(n, conv_forward(c, h), 0.2));
         }
-        let h = leaky_relu(self.last_n.forward(conv_forward(&self.last, h)), 0.2);
+        let h = norm_act(&self.last_n, conv_forward(&self.last, h), 0.2);
         conv_forward(&self.out, h)
     }
 }

@@ -1,11 +1,14 @@
 //! The speed-motivated formulations (`nets::conv_forward`'s im2col/widened paths,
-//! `nce::qs_attention`'s row-first attention, host entropies) give Flex's plain results: values
-//! and gradients agree to float rounding.
+//! `fused::norm_act`, `nce::qs_attention`'s row-first attention, host entropies) give Flex's
+//! plain results: values and gradients agree to float rounding.
+use burn::nn::InstanceNormConfig;
 use burn::nn::PaddingConfig2d;
 use burn::nn::conv::{Conv2d, Conv2dConfig};
+use burn::tensor::activation::{leaky_relu, relu};
 use burn::tensor::{Device, Distribution, Tensor};
+use gan::fused::{norm_act, takes_fused_op};
 use gan::nce::{qs_attention, qs_select};
-use gan::nets::conv_forward;
+use gan::nets::{conv_forward, conv_reflect, reflect as reflect_pad};
 
 fn max_rel_diff(a: Tensor<4>, b: Tensor<4>) -> f32 {
     let a: Vec<f32> = a.into_data().try_into_vec_as::<f32>().unwrap();
@@ -25,10 +28,19 @@ fn bias_rel_diff(a: Tensor<1>, b: Tensor<1>) -> f32 {
 
 /// Forward and x/weight/bias gradients of `conv_forward` against `Conv2d::forward`.
 fn check(b: usize, ci: usize, co: usize, k: usize, pad: usize, side: usize) {
+    check_mode(b, ci, co, k, pad, side, false);
+}
+
+/// `reflect`: `conv_reflect(conv, x, pad)` against `conv.forward(reflect(x, pad))` for a conv
+/// without padding of its own.
+fn check_mode(b: usize, ci: usize, co: usize, k: usize, pad: usize, side: usize, reflect: bool) {
     let dev = Device::flex().autodiff();
     dev.seed(11);
+    let own_pad = if reflect { 0 } else { pad };
     let mut conv: Conv2d = Conv2dConfig::new([ci, co], [k, k])
-        .with_padding(PaddingConfig2d::Explicit(pad, pad, pad, pad))
+        .with_padding(PaddingConfig2d::Explicit(
+            own_pad, own_pad, own_pad, own_pad,
+        ))
         .init(&dev);
     // A non-zero bias, as trained weights have.
     conv.bias = conv
@@ -38,10 +50,11 @@ fn check(b: usize, ci: usize, co: usize, k: usize, pad: usize, side: usize) {
         .require_grad();
     // A non-uniform output gradient, so every weight tap gets a different signal.
     let run = |fast: bool| {
-        let y = if fast {
-            conv_forward(&conv, x.clone())
-        } else {
-            conv.forward(x.clone())
+        let y = match (fast, reflect) {
+            (true, false) => conv_forward(&conv, x.clone()),
+            (false, false) => conv.forward(x.clone()),
+            (true, true) => conv_reflect(&conv, x.clone(), pad),
+            (false, true) => conv.forward(reflect_pad(x.clone(), pad)),
         };
         let g = (y.clone() * y.clone().sin()).sum().backward();
         let gx = x.grad(&g).unwrap();
@@ -49,9 +62,14 @@ fn check(b: usize, ci: usize, co: usize, k: usize, pad: usize, side: usize) {
         let gb = conv.bias.as_ref().unwrap().val().grad(&g).unwrap();
         (y.detach().inner(), gx, gw, gb)
     };
+    if ci > 4 {
+        // The row split runs as the fused op on Flex.
+        let w = conv.weight.val();
+        assert!(gan::fused_conv::conv_rows(&x, &w, None, pad, reflect).is_some());
+    }
     let (y0, gx0, gw0, gb0) = run(false);
     let (y1, gx1, gw1, gb1) = run(true);
-    let tag = format!("b{b} {ci}->{co} k{k} p{pad} {side}²");
+    let tag = format!("b{b} {ci}->{co} k{k} p{pad} {side}² reflect {reflect}");
     assert_eq!(y0.dims(), y1.dims(), "{tag}");
     for (name, d) in [
         ("y", max_rel_diff(y1, y0)),
@@ -74,6 +92,101 @@ fn conv_paths_match_flex_conv() {
     check(2, 16, 32, 3, 1, 96); // Flex's conv (more outputs, large matrix)
     check(2, 8, 16, 3, 1, 128); // widened to 17 filters (8–16 outputs, large matrix)
     check(8, 8, 16, 3, 1, 64); // Flex's conv (batch > 4, large matrix)
+    check_mode(2, 64, 64, 3, 1, 24, true); // fused, reflect pad 1 (residual block)
+    check_mode(2, 16, 1, 7, 3, 96, true); // fused, reflect pad 3 (G head)
+    check_mode(1, 8, 4, 3, 2, 5, true); // pad close to the side
+}
+
+/// `norm_act` (the fused op on tracked tensors) against `InstanceNorm` + Burn's activation:
+/// values and input gradients, for no activation, ReLU and LeakyReLU 0.2, on planes from 3² to
+/// 96² (small ones share a rayon task).
+#[test]
+fn fused_norm_act_matches_instance_norm() {
+    let dev = Device::flex().autodiff();
+    dev.seed(5);
+    for (b, c, side) in [(2, 16, 96), (2, 64, 24), (1, 128, 3), (2, 3, 17)] {
+        let norm = InstanceNormConfig::new(c).with_affine(false).init(&dev);
+        // An offset and a scale per channel, as conv outputs have.
+        let x = Tensor::<4>::random([b, c, side, side], Distribution::Uniform(-1.0, 1.0), &dev)
+            .mul_scalar(3.0)
+            .add_scalar(0.7)
+            .require_grad();
+        assert!(takes_fused_op(&norm, &x));
+        for slope in [1.0f32, 0.0, 0.2] {
+            let run = |fused: bool| {
+                let y = if fused {
+                    norm_act(&norm, x.clone(), slope)
+                } else {
+                    let y = norm.forward(x.clone());
+                    match slope {
+                        1.0 => y,
+                        0.0 => relu(y),
+                        s => leaky_relu(y, f64::from(s)),
+                    }
+                };
+                let g = (y.clone() * y.clone().cos()).sum().backward();
+                (y.detach().inner(), x.grad(&g).unwrap())
+            };
+            let (y0, gx0) = run(false);
+            let (y1, gx1) = run(true);
+            let tag = format!("b{b} c{c} {side}² slope {slope}");
+            let (dy, dx) = (max_rel_diff(y1, y0), max_rel_diff(gx1, gx0));
+            assert!(dy < 1e-5, "{tag}: y differs by {dy:e}");
+            assert!(dx < 1e-4, "{tag}: dx differs by {dx:e}");
+        }
+    }
+    // Untracked tensors (inference) take Burn's ops: the same bits.
+    let norm = InstanceNormConfig::new(4)
+        .with_affine(false)
+        .init(&Device::flex());
+    let x = Tensor::<4>::random([1, 4, 9, 9], Distribution::Default, &Device::flex());
+    assert!(!takes_fused_op(&norm, &x));
+    let a = norm_act(&norm, x.clone(), 0.0).into_data();
+    let b = relu(norm.forward(x)).into_data();
+    assert_eq!(a, b);
+}
+
+/// The fused blur-pool (`nets::blur_down` on tracked tensors) against reflect pad + Burn's
+/// depthwise strided conv: values and input gradients, even and odd sides.
+#[test]
+fn fused_blur_down_matches_depthwise_conv() {
+    use burn::tensor::TensorData;
+    use burn::tensor::module::conv2d;
+    use burn::tensor::ops::ConvOptions;
+    let dev = Device::flex().autodiff();
+    dev.seed(9);
+    for (b, c, h, w) in [(2, 16, 96, 96), (1, 3, 7, 10), (2, 4, 2, 3)] {
+        let x = Tensor::<4>::random([b, c, h, w], Distribution::Uniform(-1.0, 1.0), &dev)
+            .require_grad();
+        let f = [1.0f32, 2.0, 1.0];
+        let mut k = Vec::new();
+        for _ in 0..c {
+            for a in f {
+                for b in f {
+                    k.push(a * b / 16.0);
+                }
+            }
+        }
+        let wt = Tensor::<4>::from_data(TensorData::new(k, [c, 1, 3, 3]), &dev);
+        let run = |fused: bool| {
+            let y = if fused {
+                gan::fused::blur_down(&x).expect("a tracked tensor on Flex")
+            } else {
+                let opts = ConvOptions::new([2, 2], [0, 0], [1, 1], c);
+                conv2d(reflect_pad(x.clone(), 1), wt.clone(), None, opts)
+            };
+            let g = (y.clone() * y.clone().cos()).sum().backward();
+            (y.detach().inner(), x.grad(&g).unwrap())
+        };
+        let (y0, gx0) = run(false);
+        let (y1, gx1) = run(true);
+        assert_eq!(y0.dims(), y1.dims(), "{h}x{w}");
+        let (dy, dx) = (max_rel_diff(y1, y0), max_rel_diff(gx1, gx0));
+        assert!(
+            dy < 1e-5 && dx < 1e-5,
+            "{b}x{c}x{h}x{w}: y {dy:e}, dx {dx:e}"
+        );
+    }
 }
 
 #[test]

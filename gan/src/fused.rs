@@ -1,0 +1,419 @@
+//! Instance norm (no affine) followed by a (leaky) ReLU, and CUT's blur-pool downsampling, as
+//! differentiable ops with hand-written backwards, for training on Flex (the row-split conv is
+//! in [`crate::fused_conv`]).
+//!
+//! Why: Burn's `InstanceNorm` is a group norm composed of eight tensor ops (two reductions, a
+//! broadcast subtract and divide, a square, a sqrt, …), and autodiff records each of them, so
+//! one norm + activation costs about a dozen full passes over the activations forward and
+//! backward, each a fresh allocation and, on Flex, single-threaded. Here the forward is two
+//! passes (statistics, then the normalised values), the backward two (two sums, then the input
+//! gradient), and both run the `[batch, channel]` planes in parallel on rayon. The blur-pool
+//! reads its reflect padding in place instead of concatenating a padded copy, and its backward
+//! is the direct transpose instead of Flex's transposed conv.
+//!
+//! Reached through Burn's `backend_extension` (Flex, and Autodiff over Flex). The ops run only
+//! on tracked f32 tensors on Flex; inference, other dtypes and other backends keep Burn's ops,
+//! so the shipped model's outputs do not change. Every plane is computed by one task in a fixed
+//! order, so results do not depend on the thread count. Values and gradients agree with the
+//! composed ops to float rounding (tests in `tests/fast_paths.rs`).
+use burn::backend::autodiff::Autodiff;
+use burn::backend::autodiff::checkpoint::base::Checkpointer;
+use burn::backend::autodiff::checkpoint::strategy::CheckpointStrategy;
+use burn::backend::autodiff::grads::Gradients;
+use burn::backend::autodiff::ops::{Backward, Ops, OpsKind};
+use burn::backend::flex::FlexTensor;
+use burn::backend::tensor::FloatTensor;
+use burn::backend::{Backend, Dispatch, DispatchDevice, Flex, backend_extension};
+use burn::nn::InstanceNorm;
+use burn::tensor::activation::{leaky_relu, relu};
+use burn::tensor::{DType, Tensor, TensorData};
+use rayon::prelude::*;
+use std::sync::OnceLock;
+
+#[backend_extension(Flex, Autodiff)]
+pub trait NormActBackend: Backend {
+    /// `act(IN(x))` over each `[b, c]` plane of a `[B, C, ...]` tensor, where `act(v)` is `v`
+    /// for `v > 0` and `slope · v` otherwise (`slope` 1: no activation, 0: ReLU).
+    fn norm_act(x: FloatTensor<Self>, eps: f32, slope: f32) -> FloatTensor<Self>;
+    /// CUT's antialiased downsampling of a `[B, C, H, W]` tensor: reflect pad 1, the
+    /// `[1,2,1]⊗[1,2,1]/16` blur, stride 2 (`nets::blur_down`).
+    fn blur_down(x: FloatTensor<Self>) -> FloatTensor<Self>;
+}
+
+/// [`crate::nets::blur_down`] as the fused op when `x` is a tracked f32 tensor on Flex of at
+/// least 2×2; `None` otherwise.
+pub fn blur_down(x: &Tensor<4>) -> Option<Tensor<4>> {
+    let [_, _, h, w] = x.dims();
+    if !(on_flex_f32(x) && x.is_tracked() && h >= 2 && w >= 2) || unfused("blur") {
+        return None;
+    }
+    Some(Tensor::from_dispatch(
+        <Dispatch as NormActBackend>::blur_down(x.clone().into_dispatch()),
+    ))
+}
+
+/// `act(norm(x))` with `act` as in [`NormActBackend::norm_act`]: the fused op where it applies
+/// (see the module docs), `norm.forward` and Burn's activation otherwise.
+pub fn norm_act<const D: usize>(norm: &InstanceNorm, x: Tensor<D>, slope: f32) -> Tensor<D> {
+    if takes_fused_op(norm, &x) {
+        let eps = norm.epsilon as f32;
+        return Tensor::from_dispatch(<Dispatch as NormActBackend>::norm_act(
+            x.into_dispatch(),
+            eps,
+            slope,
+        ));
+    }
+    let y = norm.forward(x);
+    if slope == 1.0 {
+        y
+    } else if slope == 0.0 {
+        relu(y)
+    } else {
+        leaky_relu(y, f64::from(slope))
+    }
+}
+
+/// Whether [`norm_act`] runs the fused op on `x`: a tracked f32 tensor on Flex, no affine.
+pub fn takes_fused_op<const D: usize>(norm: &InstanceNorm, x: &Tensor<D>) -> bool {
+    !norm.affine && on_flex_f32(x) && x.is_tracked() && !unfused("norm")
+}
+
+impl NormActBackend for Flex {
+    fn norm_act(x: FlexTensor, eps: f32, slope: f32) -> FlexTensor {
+        forward(&x, eps, slope).0
+    }
+
+    fn blur_down(x: FlexTensor) -> FlexTensor {
+        blur_forward(&x)
+    }
+}
+
+/// `[1, 2, 1] / 4`: one axis of the blur.
+const BLUR: [f32; 3] = [0.25, 0.5, 0.25];
+
+/// Sizes of a blur-down: input planes `h × w`, output `ho × wo`, and for each padded index the
+/// input index it reflects (`-1 → 1`, `len → len − 2`).
+struct BlurGeom {
+    planes: usize,
+    h: usize,
+    w: usize,
+    ho: usize,
+    wo: usize,
+    rows: Vec<usize>,
+    cols: Vec<usize>,
+}
+
+impl BlurGeom {
+    fn new(shape: &[usize]) -> Self {
+        let (h, w) = (shape[2], shape[3]);
+        let src = |len: usize| -> Vec<usize> {
+            (0..len + 2)
+                .map(|i| match i {
+                    0 => 1,
+                    i if i == len + 1 => len - 2,
+                    i => i - 1,
+                })
+                .collect()
+        };
+        BlurGeom {
+            planes: shape[0] * shape[1],
+            h,
+            w,
+            ho: (h - 1) / 2 + 1,
+            wo: (w - 1) / 2 + 1,
+            rows: src(h),
+            cols: src(w),
+        }
+    }
+}
+
+fn blur_forward(x: &FlexTensor) -> FlexTensor {
+    let shape: Vec<usize> = x.layout().shape().iter().copied().collect();
+    let g = BlurGeom::new(&shape);
+    let x = contiguous(x);
+    let xs = values(&x);
+    let mut y = zeroed(g.planes * g.ho * g.wo);
+    y.par_chunks_mut(g.ho * g.wo)
+        .zip(xs.par_chunks(g.h * g.w))
+        .with_min_len(min_planes(g.h * g.w))
+        .for_each(|(out, x)| {
+            for i in 0..g.ho {
+                let o = &mut out[i * g.wo..][..g.wo];
+                for (a, fa) in BLUR.iter().enumerate() {
+                    let row = &x[g.rows[2 * i + a] * g.w..][..g.w];
+                    for (j, v) in o.iter_mut().enumerate() {
+                        let c = &g.cols[2 * j..2 * j + 3];
+                        *v +=
+                            fa * (BLUR[0] * row[c[0]] + BLUR[1] * row[c[1]] + BLUR[2] * row[c[2]]);
+                    }
+                }
+            }
+        });
+    FlexTensor::from_data(TensorData::new(y, vec![shape[0], shape[1], g.ho, g.wo]))
+}
+
+/// The transpose of [`blur_forward`]: each output gradient spread over the 3×3 inputs it read.
+fn blur_backward(shape: &[usize], grad: &FlexTensor) -> FlexTensor {
+    let g = BlurGeom::new(shape);
+    let grad = contiguous(grad);
+    let gs = values(&grad);
+    let mut gx = zeroed(g.planes * g.h * g.w);
+    gx.par_chunks_mut(g.h * g.w)
+        .zip(gs.par_chunks(g.ho * g.wo))
+        .with_min_len(min_planes(g.h * g.w))
+        .for_each(|(out, gy)| {
+            for i in 0..g.ho {
+                let gyr = &gy[i * g.wo..][..g.wo];
+                for (a, fa) in BLUR.iter().enumerate() {
+                    let row = &mut out[g.rows[2 * i + a] * g.w..][..g.w];
+                    for (j, &v) in gyr.iter().enumerate() {
+                        let c = &g.cols[2 * j..2 * j + 3];
+                        let v = fa * v;
+                        row[c[0]] += BLUR[0] * v;
+                        row[c[1]] += BLUR[1] * v;
+                        row[c[2]] += BLUR[2] * v;
+                    }
+                }
+            }
+        });
+    FlexTensor::from_data(TensorData::new(gx, shape.to_vec()))
+}
+
+#[derive(Debug)]
+struct BlurGrad;
+
+impl Backward<Flex, 1> for BlurGrad {
+    /// The input's shape.
+    type State = Vec<usize>;
+
+    fn backward(self, ops: Ops<Vec<usize>, 1>, grads: &mut Gradients, _: &mut Checkpointer) {
+        let [parent] = ops.parents;
+        let grad = grads.consume::<Flex>(&ops.node);
+        if let Some(parent) = parent {
+            grads.register::<Flex>(parent.id, blur_backward(&ops.state, &grad));
+        }
+    }
+}
+
+/// What the backward needs: the normalised input and each plane's `1 / sqrt(var + eps)`.
+#[derive(Clone, Debug)]
+struct Saved {
+    xhat: FlexTensor,
+    inv_std: Vec<f32>,
+    slope: f32,
+}
+
+#[derive(Debug)]
+struct NormActGrad;
+
+impl Backward<Flex, 1> for NormActGrad {
+    type State = Saved;
+
+    fn backward(self, ops: Ops<Saved, 1>, grads: &mut Gradients, _: &mut Checkpointer) {
+        let [parent] = ops.parents;
+        let grad = grads.consume::<Flex>(&ops.node);
+        if let Some(parent) = parent {
+            grads.register::<Flex>(parent.id, backward(&ops.state, &grad));
+        }
+    }
+}
+
+impl<C: CheckpointStrategy> NormActBackend for Autodiff<Flex, C> {
+    fn norm_act(x: FloatTensor<Self>, eps: f32, slope: f32) -> FloatTensor<Self> {
+        match NormActGrad
+            .prepare::<C>([x.node()])
+            .compute_bound()
+            .stateful()
+        {
+            OpsKind::Tracked(prep) => {
+                let (y, xhat, inv_std) = forward(x.primitive(), eps, slope);
+                prep.finish(
+                    Saved {
+                        xhat,
+                        inv_std,
+                        slope,
+                    },
+                    y,
+                )
+            }
+            OpsKind::UnTracked(prep) => prep.finish(forward(x.primitive(), eps, slope).0),
+        }
+    }
+
+    fn blur_down(x: FloatTensor<Self>) -> FloatTensor<Self> {
+        let shape: Vec<usize> = x.primitive().layout().shape().iter().copied().collect();
+        let y = blur_forward(x.primitive());
+        match BlurGrad.prepare::<C>([x.node()]).compute_bound().stateful() {
+            OpsKind::Tracked(prep) => prep.finish(shape, y),
+            OpsKind::UnTracked(prep) => prep.finish(y),
+        }
+    }
+}
+
+/// Whether the fused op `what` (`norm`, `conv`, `blur`) is switched off by the benchmark
+/// override `GANSLAM_UNFUSED` (a comma-separated list of those names, or `all`), which compares
+/// the fused and composed paths in one binary. Read once per process.
+pub(crate) fn unfused(what: &str) -> bool {
+    static OFF: OnceLock<Vec<String>> = OnceLock::new();
+    let off = OFF.get_or_init(|| {
+        std::env::var("GANSLAM_UNFUSED")
+            .map(|v| v.split(',').map(|s| s.trim().to_string()).collect())
+            .unwrap_or_default()
+    });
+    off.iter().any(|o| o == "all" || o == what)
+}
+
+/// Whether `x` is an f32 tensor on Flex (with or without autodiff): what the fused ops run on.
+pub(crate) fn on_flex_f32<const D: usize>(x: &Tensor<D>) -> bool {
+    let on_flex = matches!(
+        x.device().as_dispatch().clone().inner(),
+        DispatchDevice::Flex(_)
+    );
+    on_flex && x.dtype() == DType::F32
+}
+
+/// A zero-filled buffer of `n` values, filled on rayon when large: `vec![0.0; n]` zeroes on the
+/// calling thread (glibc's calloc clears reused heap memory), and those clears were a tenth of
+/// what a training iteration still ran on one thread.
+pub(crate) fn zeroed(n: usize) -> Vec<f32> {
+    if n < 1 << 16 {
+        return vec![0.0; n];
+    }
+    let mut v = Vec::with_capacity(n);
+    v.par_extend(rayon::iter::repeat_n(0.0f32, n));
+    v
+}
+
+/// `t`'s values as one contiguous f32 slice, copying only when it is a strided view.
+pub(crate) fn contiguous(t: &FlexTensor) -> FlexTensor {
+    if t.as_slice::<f32>().is_some() {
+        t.clone()
+    } else {
+        t.to_contiguous()
+    }
+}
+
+/// `t`'s values; [`norm_act`] passes only f32 tensors, and [`contiguous`] made them one slice.
+pub(crate) fn values(t: &FlexTensor) -> &[f32] {
+    t.as_slice::<f32>()
+        .expect("norm_act: a contiguous f32 tensor (checked by the caller)")
+}
+
+/// Planes of `t`: `[B, C, rest...]` → (B·C, elements per plane).
+fn planes(t: &FlexTensor) -> (usize, usize) {
+    let shape = t.layout().shape();
+    let bc = shape.iter().take(2).product::<usize>();
+    let n = shape.iter().skip(2).product::<usize>();
+    (bc, n)
+}
+
+/// Planes per rayon task, so a task has at least ~16 k elements (small planes would otherwise
+/// cost more in scheduling than in arithmetic).
+fn min_planes(n: usize) -> usize {
+    (16_384 / n.max(1)).max(1)
+}
+
+const LANES: usize = 16;
+
+/// Sum of `f(a, b)` over pairs of `a` and `b` in 16 lanes: vectorisable, and more accurate than
+/// one running sum.
+#[inline(always)]
+fn lane_sum2(a: &[f32], b: &[f32], f: impl Fn(f32, f32) -> f32) -> f32 {
+    let mut acc = [0f32; LANES];
+    let (ac, bc) = (a.chunks_exact(LANES), b.chunks_exact(LANES));
+    let tail: f32 = ac
+        .remainder()
+        .iter()
+        .zip(bc.remainder())
+        .map(|(&x, &y)| f(x, y))
+        .sum();
+    for (ca, cb) in ac.zip(bc) {
+        for j in 0..LANES {
+            acc[j] += f(ca[j], cb[j]);
+        }
+    }
+    acc.iter().sum::<f32>() + tail
+}
+
+/// `v` for `v > 0`, `slope · v` otherwise. Branch-free: a branch on the sign of normalised
+/// activations is mispredicted half the time (measured 8 ns per element against 0.5).
+#[inline(always)]
+fn act(v: f32, slope: f32) -> f32 {
+    v.max(0.0) + slope * v.min(0.0)
+}
+
+/// The derivative of [`act`] at `v` (1 or `slope`), branch-free as [`act`].
+#[inline(always)]
+fn act_grad(v: f32, slope: f32) -> f32 {
+    let pos = f32::from(u8::from(v > 0.0));
+    pos + (1.0 - pos) * slope
+}
+
+/// Output, normalised input, and per-plane inverse standard deviations.
+fn forward(x: &FlexTensor, eps: f32, slope: f32) -> (FlexTensor, FlexTensor, Vec<f32>) {
+    let shape = x.layout().shape().clone();
+    let x = contiguous(x);
+    let (bc, n) = planes(&x);
+    let xs = values(&x);
+    let mut xhat = zeroed(bc * n);
+    let mut inv_std = vec![0f32; bc];
+    xhat.par_chunks_mut(n.max(1))
+        .zip(xs.par_chunks(n.max(1)))
+        .zip(inv_std.par_iter_mut())
+        .with_min_len(min_planes(n))
+        .for_each(|((out, x), s)| {
+            let len = x.len() as f32;
+            let mean = lane_sum2(x, x, |v, _| v) / len;
+            let var = lane_sum2(x, x, |v, _| (v - mean) * (v - mean)) / len;
+            *s = 1.0 / (var + eps).sqrt();
+            for (o, &v) in out.iter_mut().zip(x) {
+                *o = (v - mean) * *s;
+            }
+        });
+    let xhat = FlexTensor::from_data(TensorData::new(xhat, shape.clone()));
+    if slope == 1.0 {
+        return (xhat.clone(), xhat, inv_std);
+    }
+    let xh = values(&xhat);
+    let mut y = zeroed(bc * n);
+    y.par_chunks_mut(n.max(1))
+        .zip(xh.par_chunks(n.max(1)))
+        .with_min_len(min_planes(n))
+        .for_each(|(out, xh)| {
+            for (o, &v) in out.iter_mut().zip(xh) {
+                *o = act(v, slope);
+            }
+        });
+    (
+        FlexTensor::from_data(TensorData::new(y, shape)),
+        xhat,
+        inv_std,
+    )
+}
+
+/// The input gradient: with `g' = g · act'(x̂)`, `dx = s · (g' − mean(g') − x̂ · mean(g' · x̂))`
+/// per plane.
+fn backward(saved: &Saved, grad: &FlexTensor) -> FlexTensor {
+    let shape = saved.xhat.layout().shape().clone();
+    let grad = contiguous(grad);
+    let (bc, n) = planes(&saved.xhat);
+    let gs = values(&grad);
+    let xh = values(&saved.xhat);
+    let slope = saved.slope;
+    let d = |v: f32| act_grad(v, slope);
+    let mut dx = zeroed(bc * n);
+    dx.par_chunks_mut(n.max(1))
+        .zip(gs.par_chunks(n.max(1)))
+        .zip(xh.par_chunks(n.max(1)))
+        .zip(saved.inv_std.par_iter())
+        .with_min_len(min_planes(n))
+        .for_each(|(((out, g), xh), &s)| {
+            let len = g.len() as f32;
+            let m1 = lane_sum2(g, xh, |g, v| g * d(v)) / len;
+            let m2 = lane_sum2(g, xh, |g, v| g * d(v) * v) / len;
+            for ((o, &g), &v) in out.iter_mut().zip(g).zip(xh) {
+                *o = s * (g * d(v) - m1 - v * m2);
+            }
+        });
+    FlexTensor::from_data(TensorData::new(dx, shape))
+}

@@ -1,0 +1,454 @@
+//! The row-split conv ([`crate::nets::conv2d_rows`]'s math) as one differentiable op with a
+//! hand-written backward, for training on Flex.
+//!
+//! Why: composed of Burn ops, the row split pads, slices and stacks the input (three copies),
+//! sums `k` row blocks with `k − 1` allocating adds, and its backward turns every slice into a
+//! zero tensor of the sliced one's size plus a slice-assign: for a 3×3 conv, three zero-filled
+//! copies of the matmul's output and three of the padded input. Here the forward gathers the
+//! padded, width-shifted rows once, multiplies once and sums the row blocks in one pass; the
+//! backward scatters the output gradient once, multiplies twice and gathers the input gradient
+//! in one pass, all on rayon. The column matrix is laid out channel-major, `[Ci·k, B·Hp·Wo]`,
+//! so one 2-D matmul covers the batch both ways without a transpose copy.
+use burn::backend::autodiff::Autodiff;
+use burn::backend::autodiff::checkpoint::base::Checkpointer;
+use burn::backend::autodiff::checkpoint::strategy::CheckpointStrategy;
+use burn::backend::autodiff::grads::Gradients;
+use burn::backend::autodiff::ops::{Backward, Ops, OpsKind};
+use burn::backend::flex::FlexTensor;
+use burn::backend::tensor::FloatTensor;
+use burn::backend::{Backend, Dispatch, Flex, backend_extension};
+use burn::tensor::{Tensor, TensorData};
+use rayon::prelude::*;
+use std::sync::Arc;
+
+use crate::fused::{contiguous, on_flex_f32, unfused, values, zeroed};
+
+#[backend_extension(Flex, Autodiff)]
+pub trait ConvRowsBackend: Backend {
+    /// A stride-1 2-D conv of `x` `[B, Ci, H, W]` padded by `pad` on all sides (reflected when
+    /// `reflect`, zeros otherwise): `weight` `[Co, Ci, k, k]`, `bias` `[Co]`.
+    fn conv_rows(
+        x: FloatTensor<Self>,
+        weight: FloatTensor<Self>,
+        bias: FloatTensor<Self>,
+        pad: usize,
+        reflect: bool,
+    ) -> FloatTensor<Self>;
+}
+
+/// The fused row-split conv where it applies: a tracked f32 input or weight on Flex. `None`
+/// otherwise, and the caller composes Burn's ops. `reflect`: the padding reflects the input
+/// (`nets::reflect`) instead of adding zeros; it needs `pad` < H, W.
+pub fn conv_rows(
+    x: &Tensor<4>,
+    weight: &Tensor<4>,
+    bias: Option<&Tensor<1>>,
+    pad: usize,
+    reflect: bool,
+) -> Option<Tensor<4>> {
+    let tracked = x.is_tracked() || weight.is_tracked();
+    let [_, _, h, w] = x.dims();
+    if !tracked || !on_flex_f32(x) || !on_flex_f32(weight) || unfused("conv") {
+        return None;
+    }
+    if reflect && (pad >= h || pad >= w) {
+        return None;
+    }
+    let co = weight.dims()[0];
+    let bias = match bias {
+        Some(b) => b.clone(),
+        None => Tensor::zeros([co], &weight.device()),
+    };
+    Some(Tensor::from_dispatch(
+        <Dispatch as ConvRowsBackend>::conv_rows(
+            x.clone().into_dispatch(),
+            weight.clone().into_dispatch(),
+            bias.into_dispatch(),
+            pad,
+            reflect,
+        ),
+    ))
+}
+
+/// Sizes of one conv: input `[b, ci, h, w]`, kernel `k`, padded `hp × wp`, output `ho × wo`.
+#[derive(Clone, Copy, Debug)]
+struct Geom {
+    b: usize,
+    ci: usize,
+    co: usize,
+    k: usize,
+    h: usize,
+    w: usize,
+    pad: usize,
+    reflect: bool,
+    hp: usize,
+    ho: usize,
+    wo: usize,
+}
+
+impl Geom {
+    fn new(x: &FlexTensor, weight: &FlexTensor, pad: usize, reflect: bool) -> Self {
+        let xs = x.layout().shape();
+        let ws = weight.layout().shape();
+        let (b, ci, h, w) = (xs[0], xs[1], xs[2], xs[3]);
+        let (co, k) = (ws[0], ws[2]);
+        let (hp, wp) = (h + 2 * pad, w + 2 * pad);
+        Geom {
+            b,
+            ci,
+            co,
+            k,
+            h,
+            w,
+            pad,
+            reflect,
+            hp,
+            ho: hp + 1 - k,
+            wo: wp + 1 - k,
+        }
+    }
+
+    /// Columns per image in the column matrix (all padded rows, output width).
+    fn n(&self) -> usize {
+        self.hp * self.wo
+    }
+
+    /// The input index that padded index `i` reads along an axis of length `len` (reflect
+    /// mode: `-1 → 1`, `len → len − 2`).
+    fn source(&self, i: usize, len: usize) -> usize {
+        let j = i as isize - self.pad as isize;
+        let last = len as isize - 1;
+        (if j < 0 {
+            -j
+        } else if j > last {
+            2 * last - j
+        } else {
+            j
+        }) as usize
+    }
+
+    /// Output columns `c` whose input column `c + kx − pad` lies inside the image.
+    fn valid_cols(&self, kx: usize) -> std::ops::Range<usize> {
+        let lo = self.pad.saturating_sub(kx);
+        let hi = (self.pad + self.w).saturating_sub(kx).min(self.wo);
+        lo..hi.max(lo)
+    }
+}
+
+/// What the backward needs: the column matrix, the weight as `[Co·k, Ci·k]`, the sizes.
+#[derive(Clone, Debug)]
+struct Saved {
+    cols: Arc<Vec<f32>>,
+    wm: Arc<Vec<f32>>,
+    g: Geom,
+}
+
+/// A row-major `[m, n]` product of `a` (`[m, k]`) and `b` (`[k, n]`), each read with its own
+/// row and column strides (so a transpose costs nothing), written straight into a new buffer:
+/// Flex's matmul zero-fills its output and then copies it into an aligned allocation, which
+/// cost as much as a tenth of a training iteration.
+#[allow(clippy::too_many_arguments)]
+fn matmul(
+    (m, n, k): (usize, usize, usize),
+    a: &[f32],
+    (a_rs, a_cs): (usize, usize),
+    b: &[f32],
+    (b_rs, b_cs): (usize, usize),
+) -> Vec<f32> {
+    if m == 0 || n == 0 || k == 0 {
+        return zeroed(m * n);
+    }
+    let mut out: Vec<f32> = Vec::with_capacity(m * n);
+    let last = |rs: usize, cs: usize, rows: usize, cols: usize| (rows - 1) * rs + (cols - 1) * cs;
+    // The reads gemm makes stay inside the slices.
+    assert!(last(a_rs, a_cs, m, k) < a.len() && last(b_rs, b_cs, k, n) < b.len());
+    // Flex's threshold for a parallel gemm.
+    let parallelism = if m * n * k >= 256 * 1024 {
+        gemm::Parallelism::Rayon(0)
+    } else {
+        gemm::Parallelism::None
+    };
+    // SAFETY: `out` has capacity for `m·n` values, written at `i·n + j`; `a` is read at
+    // `i·a_rs + l·a_cs` and `b` at `l·b_rs + j·b_cs` for `i < m`, `l < k`, `j < n`, in bounds by
+    // the assert; the slices do not overlap `out`. With `read_dst` false and `k > 0` gemm writes
+    // every output value and reads none, so after it all `m·n` values are initialised.
+    unsafe {
+        gemm::gemm(
+            m,
+            n,
+            k,
+            out.as_mut_ptr(),
+            1,
+            n as isize,
+            false,
+            a.as_ptr(),
+            a_cs as isize,
+            a_rs as isize,
+            b.as_ptr(),
+            b_cs as isize,
+            b_rs as isize,
+            0.0,
+            1.0,
+            false,
+            false,
+            false,
+            parallelism,
+        );
+        out.set_len(m * n);
+    }
+    out
+}
+
+fn tensor(v: Vec<f32>, shape: Vec<usize>) -> FlexTensor {
+    FlexTensor::from_data(TensorData::new(v, shape))
+}
+
+/// `[Ci·k, B·Hp·Wo]`: row `ci·k + kx`, column `b·Hp·Wo + r·Wo + c` holds the padded input at
+/// `(b, ci, r, c + kx)`.
+fn gather_cols(x: &[f32], g: Geom) -> Vec<f32> {
+    let (n, bn) = (g.n(), g.b * g.n());
+    let mut cols = zeroed(g.ci * g.k * bn);
+    cols.par_chunks_mut(bn).enumerate().for_each(|(row, out)| {
+        let (ci, kx) = (row / g.k, row % g.k);
+        let plane = |b: usize| &x[(b * g.ci + ci) * g.h * g.w..][..g.h * g.w];
+        if g.reflect {
+            let wp = g.w + 2 * g.pad;
+            let mut padded = vec![0f32; wp];
+            for b in 0..g.b {
+                for r in 0..g.hp {
+                    let src = &plane(b)[g.source(r, g.h) * g.w..][..g.w];
+                    for (j, p) in padded.iter_mut().enumerate() {
+                        *p = src[g.source(j, g.w)];
+                    }
+                    out[b * n + r * g.wo..][..g.wo].copy_from_slice(&padded[kx..kx + g.wo]);
+                }
+            }
+            return;
+        }
+        let valid = g.valid_cols(kx);
+        let off = valid.start + kx - g.pad;
+        for b in 0..g.b {
+            for y in 0..g.h {
+                let src = &plane(b)[y * g.w..][..g.w];
+                let dst = &mut out[b * n + (y + g.pad) * g.wo..][..g.wo];
+                dst[valid.clone()].copy_from_slice(&src[off..off + valid.len()]);
+            }
+        }
+    });
+    cols
+}
+
+/// The weight `[Co, Ci, k, k]` as `[Co·k, Ci·k]` (row `co·k + ky`, column `ci·k + kx`).
+fn weight_rows(w: &[f32], g: Geom) -> Vec<f32> {
+    let k = g.k;
+    let mut wm = vec![0f32; g.co * k * g.ci * k];
+    for co in 0..g.co {
+        for ci in 0..g.ci {
+            for ky in 0..k {
+                for kx in 0..k {
+                    wm[(co * k + ky) * g.ci * k + ci * k + kx] =
+                        w[((co * g.ci + ci) * k + ky) * k + kx];
+                }
+            }
+        }
+    }
+    wm
+}
+
+/// `[B, Co, Ho, Wo]` from `z = Wm · cols` (`[Co·k, B·Hp·Wo]`): the sum over `ky` of row
+/// block `co·k + ky` shifted up by `ky`, plus the bias.
+fn sum_rows(z: &[f32], bias: &[f32], g: Geom) -> Vec<f32> {
+    let (n, bn, plane) = (g.n(), g.b * g.n(), g.ho * g.wo);
+    let mut y = zeroed(g.b * g.co * plane);
+    y.par_chunks_mut(plane).enumerate().for_each(|(p, out)| {
+        let (b, co) = (p / g.co, p % g.co);
+        out.fill(bias[co]);
+        for ky in 0..g.k {
+            let src = &z[(co * g.k + ky) * bn + b * n + ky * g.wo..][..plane];
+            for (o, s) in out.iter_mut().zip(src) {
+                *o += s;
+            }
+        }
+    });
+    y
+}
+
+/// The gradient of `z` from the output's: row block `co·k + ky` holds `gy[b, co]` shifted
+/// down by `ky`, zeros elsewhere.
+fn scatter_rows(gy: &[f32], g: Geom) -> Vec<f32> {
+    let (n, bn, plane) = (g.n(), g.b * g.n(), g.ho * g.wo);
+    let mut gz = zeroed(g.co * g.k * bn);
+    gz.par_chunks_mut(bn).enumerate().for_each(|(row, out)| {
+        let (co, ky) = (row / g.k, row % g.k);
+        for b in 0..g.b {
+            let src = &gy[(b * g.co + co) * plane..][..plane];
+            out[b * n + ky * g.wo..][..plane].copy_from_slice(src);
+        }
+    });
+    gz
+}
+
+/// The input gradient from the column matrix's: the transpose of [`gather_cols`], summing the
+/// `k` shifted columns that read each input pixel (and, reflecting, the padded pixels that
+/// copy it).
+fn gather_input_grad(gcols: &[f32], g: Geom) -> Vec<f32> {
+    let (n, bn, plane) = (g.n(), g.b * g.n(), g.h * g.w);
+    let mut gx = zeroed(g.b * g.ci * plane);
+    gx.par_chunks_mut(plane).enumerate().for_each(|(p, out)| {
+        let (b, ci) = (p / g.ci, p % g.ci);
+        let row = |kx: usize| &gcols[(ci * g.k + kx) * bn + b * n..][..n];
+        if g.reflect {
+            // The padded plane's gradient, then folded back onto the pixels it copies.
+            let wp = g.w + 2 * g.pad;
+            let mut padded = vec![0f32; g.hp * wp];
+            for kx in 0..g.k {
+                let src = row(kx);
+                for r in 0..g.hp {
+                    let dst = &mut padded[r * wp + kx..][..g.wo];
+                    for (d, s) in dst.iter_mut().zip(&src[r * g.wo..][..g.wo]) {
+                        *d += s;
+                    }
+                }
+            }
+            for r in 0..g.hp {
+                let dst = &mut out[g.source(r, g.h) * g.w..][..g.w];
+                for (j, v) in padded[r * wp..][..wp].iter().enumerate() {
+                    dst[g.source(j, g.w)] += v;
+                }
+            }
+            return;
+        }
+        for kx in 0..g.k {
+            let valid = g.valid_cols(kx);
+            let off = valid.start + kx - g.pad;
+            let src = row(kx);
+            for y in 0..g.h {
+                let s = &src[(y + g.pad) * g.wo..][valid.clone()];
+                let dst = &mut out[y * g.w + off..][..valid.len()];
+                for (d, s) in dst.iter_mut().zip(s) {
+                    *d += s;
+                }
+            }
+        }
+    });
+    gx
+}
+
+/// The weight gradient `[Co, Ci, k, k]` from `gWm` (`[Co·k, Ci·k]`).
+fn weight_grad(gwm: &[f32], g: Geom) -> Vec<f32> {
+    let k = g.k;
+    let mut gw = vec![0f32; g.co * g.ci * k * k];
+    for co in 0..g.co {
+        for ci in 0..g.ci {
+            for ky in 0..k {
+                for kx in 0..k {
+                    gw[((co * g.ci + ci) * k + ky) * k + kx] =
+                        gwm[(co * k + ky) * g.ci * k + ci * k + kx];
+                }
+            }
+        }
+    }
+    gw
+}
+
+fn forward(
+    x: &FlexTensor,
+    weight: &FlexTensor,
+    bias: &FlexTensor,
+    pad: usize,
+    reflect: bool,
+) -> (FlexTensor, Saved) {
+    let g = Geom::new(x, weight, pad, reflect);
+    let (x, weight, bias) = (contiguous(x), contiguous(weight), contiguous(bias));
+    let (rows_in, rows_out, bn) = (g.ci * g.k, g.co * g.k, g.b * g.n());
+    let cols = gather_cols(values(&x), g);
+    let wm = weight_rows(values(&weight), g);
+    let z = matmul((rows_out, bn, rows_in), &wm, (rows_in, 1), &cols, (bn, 1));
+    let y = sum_rows(&z, values(&bias), g);
+    let saved = Saved {
+        cols: Arc::new(cols),
+        wm: Arc::new(wm),
+        g,
+    };
+    (tensor(y, vec![g.b, g.co, g.ho, g.wo]), saved)
+}
+
+impl ConvRowsBackend for Flex {
+    fn conv_rows(
+        x: FlexTensor,
+        weight: FlexTensor,
+        bias: FlexTensor,
+        pad: usize,
+        reflect: bool,
+    ) -> FlexTensor {
+        forward(&x, &weight, &bias, pad, reflect).0
+    }
+}
+
+#[derive(Debug)]
+struct ConvRowsGrad;
+
+impl Backward<Flex, 3> for ConvRowsGrad {
+    type State = Saved;
+
+    fn backward(self, ops: Ops<Saved, 3>, grads: &mut Gradients, _: &mut Checkpointer) {
+        let [px, pw, pb] = ops.parents;
+        let gy = contiguous(&grads.consume::<Flex>(&ops.node));
+        let Saved { cols, wm, g } = ops.state;
+        let gys = values(&gy);
+        if let Some(pb) = pb {
+            let plane = g.ho * g.wo;
+            let gb: Vec<f32> = (0..g.co)
+                .map(|co| {
+                    (0..g.b)
+                        .map(|b| gys[(b * g.co + co) * plane..][..plane].iter().sum::<f32>())
+                        .sum()
+                })
+                .collect();
+            grads.register::<Flex>(pb.id, tensor(gb, vec![g.co]));
+        }
+        if px.is_none() && pw.is_none() {
+            return;
+        }
+        let (rows_in, rows_out, bn) = (g.ci * g.k, g.co * g.k, g.b * g.n());
+        let gz = scatter_rows(gys, g);
+        if let Some(pw) = pw {
+            // gWm = gz · colsᵀ
+            let gwm = matmul((rows_out, rows_in, bn), &gz, (bn, 1), &cols, (1, bn));
+            let gw = weight_grad(&gwm, g);
+            grads.register::<Flex>(pw.id, tensor(gw, vec![g.co, g.ci, g.k, g.k]));
+        }
+        if let Some(px) = px {
+            // gcols = Wmᵀ · gz
+            let gcols = matmul((rows_in, bn, rows_out), &wm, (1, rows_in), &gz, (bn, 1));
+            let gx = gather_input_grad(&gcols, g);
+            grads.register::<Flex>(px.id, tensor(gx, vec![g.b, g.ci, g.h, g.w]));
+        }
+    }
+}
+
+impl<C: CheckpointStrategy> ConvRowsBackend for Autodiff<Flex, C> {
+    fn conv_rows(
+        x: FloatTensor<Self>,
+        weight: FloatTensor<Self>,
+        bias: FloatTensor<Self>,
+        pad: usize,
+        reflect: bool,
+    ) -> FloatTensor<Self> {
+        let prep = ConvRowsGrad
+            .prepare::<C>([x.node(), weight.node(), bias.node()])
+            .compute_bound()
+            .stateful();
+        let (y, saved) = forward(
+            x.primitive(),
+            weight.primitive(),
+            bias.primitive(),
+            pad,
+            reflect,
+        );
+        match prep {
+            OpsKind::Tracked(prep) => prep.finish(saved, y),
+            OpsKind::UnTracked(prep) => prep.finish(y),
+        }
+    }
+}
