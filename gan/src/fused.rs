@@ -25,7 +25,7 @@ use burn::backend::flex::FlexTensor;
 use burn::backend::tensor::FloatTensor;
 use burn::backend::{Backend, Dispatch, DispatchDevice, Flex, backend_extension};
 use burn::nn::InstanceNorm;
-use burn::tensor::activation::{leaky_relu, relu};
+use burn::tensor::activation::relu;
 use burn::tensor::{DType, Tensor, TensorData};
 use rayon::prelude::*;
 use std::sync::OnceLock;
@@ -38,6 +38,25 @@ pub trait NormActBackend: Backend {
     /// CUT's antialiased downsampling of a `[B, C, H, W]` tensor: reflect pad 1, the
     /// `[1,2,1]⊗[1,2,1]/16` blur, stride 2 (`nets::blur_down`).
     fn blur_down(x: FloatTensor<Self>) -> FloatTensor<Self>;
+    /// `act(x)` elementwise, `act` as in [`NormActBackend::norm_act`].
+    fn leaky_relu(x: FloatTensor<Self>, slope: f32) -> FloatTensor<Self>;
+}
+
+/// `act(x)` (`slope` 0: ReLU, else LeakyReLU): the fused op on tracked f32 tensors on Flex
+/// (branch-free and on rayon; Burn's is a compare, a multiply and a masked select, each a pass
+/// forward and backward), Burn's activation otherwise.
+pub fn leaky_relu<const D: usize>(x: Tensor<D>, slope: f32) -> Tensor<D> {
+    if on_flex_f32(&x) && x.is_tracked() && !unfused("act") {
+        return Tensor::from_dispatch(<Dispatch as NormActBackend>::leaky_relu(
+            x.into_dispatch(),
+            slope,
+        ));
+    }
+    if slope == 0.0 {
+        relu(x)
+    } else {
+        burn::tensor::activation::leaky_relu(x, f64::from(slope))
+    }
 }
 
 /// [`crate::nets::blur_down`] as the fused op when `x` is a tracked f32 tensor on Flex of at
@@ -69,7 +88,7 @@ pub fn norm_act<const D: usize>(norm: &InstanceNorm, x: Tensor<D>, slope: f32) -
     } else if slope == 0.0 {
         relu(y)
     } else {
-        leaky_relu(y, f64::from(slope))
+        burn::tensor::activation::leaky_relu(y, f64::from(slope))
     }
 }
 
@@ -85,6 +104,53 @@ impl NormActBackend for Flex {
 
     fn blur_down(x: FlexTensor) -> FlexTensor {
         blur_forward(&x)
+    }
+
+    fn leaky_relu(x: FlexTensor, slope: f32) -> FlexTensor {
+        map_elems(&x, |v| act(v, slope))
+    }
+}
+
+/// `f` of every value of `x`, on rayon in fixed chunks.
+fn map_elems(x: &FlexTensor, f: impl Fn(f32) -> f32 + Sync) -> FlexTensor {
+    let shape = x.layout().shape().clone();
+    let x = contiguous(x);
+    let xs = values(&x);
+    let mut y = zeroed(xs.len());
+    y.par_chunks_mut(1 << 14)
+        .zip(xs.par_chunks(1 << 14))
+        .for_each(|(o, x)| {
+            for (o, &v) in o.iter_mut().zip(x) {
+                *o = f(v);
+            }
+        });
+    FlexTensor::from_data(TensorData::new(y, shape))
+}
+
+#[derive(Debug)]
+struct ActGrad;
+
+impl Backward<Flex, 1> for ActGrad {
+    /// The input and the slope.
+    type State = (FlexTensor, f32);
+
+    fn backward(self, ops: Ops<(FlexTensor, f32), 1>, grads: &mut Gradients, _: &mut Checkpointer) {
+        let [parent] = ops.parents;
+        let grad = contiguous(&grads.consume::<Flex>(&ops.node));
+        if let Some(parent) = parent {
+            let (x, slope) = &ops.state;
+            let (xs, gs) = (values(x), values(&grad));
+            let mut dx = zeroed(xs.len());
+            dx.par_chunks_mut(1 << 14)
+                .zip(gs.par_chunks(1 << 14).zip(xs.par_chunks(1 << 14)))
+                .for_each(|(o, (g, x))| {
+                    for ((o, &g), &v) in o.iter_mut().zip(g).zip(x) {
+                        *o = g * act_grad(v, *slope);
+                    }
+                });
+            let shape = grad.layout().shape().clone();
+            grads.register::<Flex>(parent.id, FlexTensor::from_data(TensorData::new(dx, shape)));
+        }
     }
 }
 
@@ -240,6 +306,14 @@ impl<C: CheckpointStrategy> NormActBackend for Autodiff<Flex, C> {
         }
     }
 
+    fn leaky_relu(x: FloatTensor<Self>, slope: f32) -> FloatTensor<Self> {
+        let y = map_elems(x.primitive(), |v| act(v, slope));
+        match ActGrad.prepare::<C>([x.node()]).compute_bound().stateful() {
+            OpsKind::Tracked(prep) => prep.finish((contiguous(x.primitive()), slope), y),
+            OpsKind::UnTracked(prep) => prep.finish(y),
+        }
+    }
+
     fn blur_down(x: FloatTensor<Self>) -> FloatTensor<Self> {
         let shape: Vec<usize> = x.primitive().layout().shape().iter().copied().collect();
         let y = blur_forward(x.primitive());
@@ -250,7 +324,7 @@ impl<C: CheckpointStrategy> NormActBackend for Autodiff<Flex, C> {
     }
 }
 
-/// Whether the fused op `what` (`norm`, `conv`, `blur`) is switched off by the benchmark
+/// Whether the fused op `what` (`norm`, `conv`, `blur`, `act`) is switched off by the benchmark
 /// override `GANSLAM_UNFUSED` (a comma-separated list of those names, or `all`), which compares
 /// the fused and composed paths in one binary. Read once per process.
 pub(crate) fn unfused(what: &str) -> bool {

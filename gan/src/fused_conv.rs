@@ -1,14 +1,16 @@
-//! The row-split conv ([`crate::nets::conv2d_rows`]'s math) as one differentiable op with a
-//! hand-written backward, for training on Flex.
+//! Training convs as differentiable ops with hand-written backwards on Flex: the row split
+//! ([`crate::nets::conv2d_rows`]'s math, zero or reflect padding) and im2col.
 //!
 //! Why: composed of Burn ops, the row split pads, slices and stacks the input (three copies),
 //! sums `k` row blocks with `k − 1` allocating adds, and its backward turns every slice into a
 //! zero tensor of the sliced one's size plus a slice-assign: for a 3×3 conv, three zero-filled
 //! copies of the matmul's output and three of the padded input. Here the forward gathers the
-//! padded, width-shifted rows once, multiplies once and sums the row blocks in one pass; the
-//! backward scatters the output gradient once, multiplies twice and gathers the input gradient
-//! in one pass, all on rayon. The column matrix is laid out channel-major, `[Ci·k, B·Hp·Wo]`,
-//! so one 2-D matmul covers the batch both ways without a transpose copy.
+//! padded, width-shifted rows once (reading a reflect padding in place), multiplies once and
+//! sums the row blocks in one pass; the backward scatters the output gradient once, multiplies
+//! twice and gathers the input gradient in one pass, all on rayon. The column matrix is laid
+//! out channel-major, `[Ci·k, B·Hp·Wo]`, so one 2-D matmul covers the batch both ways without a
+//! transpose copy. im2col is the same with `[Ci·k², B·Ho·Wo]` columns, for convs with one or a
+//! few input channels. The matmuls call `gemm` directly (see [`matmul`]).
 use burn::backend::autodiff::Autodiff;
 use burn::backend::autodiff::checkpoint::base::Checkpointer;
 use burn::backend::autodiff::checkpoint::strategy::CheckpointStrategy;
@@ -26,13 +28,15 @@ use crate::fused::{contiguous, on_flex_f32, unfused, values, zeroed};
 #[backend_extension(Flex, Autodiff)]
 pub trait ConvRowsBackend: Backend {
     /// A stride-1 2-D conv of `x` `[B, Ci, H, W]` padded by `pad` on all sides (reflected when
-    /// `reflect`, zeros otherwise): `weight` `[Co, Ci, k, k]`, `bias` `[Co]`.
+    /// `reflect`, zeros otherwise): `weight` `[Co, Ci, k, k]`, `bias` `[Co]`. `im2col`: as one
+    /// matmul over the `k²` shifted copies (zero padding only) instead of the row split.
     fn conv_rows(
         x: FloatTensor<Self>,
         weight: FloatTensor<Self>,
         bias: FloatTensor<Self>,
         pad: usize,
         reflect: bool,
+        im2col: bool,
     ) -> FloatTensor<Self>;
 }
 
@@ -46,15 +50,41 @@ pub fn conv_rows(
     pad: usize,
     reflect: bool,
 ) -> Option<Tensor<4>> {
+    call(x, weight, bias, pad, reflect, false)
+}
+
+/// The fused im2col conv (zero padding `pad`), where it applies as [`conv_rows`]: for convs
+/// with very few input channels, whose `Ci·k²` im2col columns are fewer than the row split's
+/// `Co·k` product rows.
+pub fn conv_im2col(
+    x: &Tensor<4>,
+    weight: &Tensor<4>,
+    bias: Option<&Tensor<1>>,
+    pad: usize,
+) -> Option<Tensor<4>> {
+    call(x, weight, bias, pad, false, true)
+}
+
+fn call(
+    x: &Tensor<4>,
+    weight: &Tensor<4>,
+    bias: Option<&Tensor<1>>,
+    pad: usize,
+    reflect: bool,
+    im2col: bool,
+) -> Option<Tensor<4>> {
     let tracked = x.is_tracked() || weight.is_tracked();
-    let [_, _, h, w] = x.dims();
+    let [_, ci, h, w] = x.dims();
+    let [co, wci, k, k2] = weight.dims();
     if !tracked || !on_flex_f32(x) || !on_flex_f32(weight) || unfused("conv") {
         return None;
     }
-    if reflect && (pad >= h || pad >= w) {
+    // Shapes the kernels do not cover go to Burn's ops (and its error messages).
+    let bias_fits = bias.is_none_or(|b| b.dims()[0] == co);
+    let fits = wci == ci && k == k2 && k > 0 && h + 2 * pad >= k && w + 2 * pad >= k && bias_fits;
+    if !fits || (reflect && (pad >= h || pad >= w)) {
         return None;
     }
-    let co = weight.dims()[0];
     let bias = match bias {
         Some(b) => b.clone(),
         None => Tensor::zeros([co], &weight.device()),
@@ -66,6 +96,7 @@ pub fn conv_rows(
             bias.into_dispatch(),
             pad,
             reflect,
+            im2col,
         ),
     ))
 }
@@ -81,13 +112,14 @@ struct Geom {
     w: usize,
     pad: usize,
     reflect: bool,
+    im2col: bool,
     hp: usize,
     ho: usize,
     wo: usize,
 }
 
 impl Geom {
-    fn new(x: &FlexTensor, weight: &FlexTensor, pad: usize, reflect: bool) -> Self {
+    fn new(x: &FlexTensor, weight: &FlexTensor, pad: usize, reflect: bool, im2col: bool) -> Self {
         let xs = x.layout().shape();
         let ws = weight.layout().shape();
         let (b, ci, h, w) = (xs[0], xs[1], xs[2], xs[3]);
@@ -102,15 +134,30 @@ impl Geom {
             w,
             pad,
             reflect,
+            im2col,
             hp,
             ho: hp + 1 - k,
             wo: wp + 1 - k,
         }
     }
 
-    /// Columns per image in the column matrix (all padded rows, output width).
+    /// Columns per image in the column matrix: all padded rows × the output width for the row
+    /// split, the output pixels for im2col.
     fn n(&self) -> usize {
-        self.hp * self.wo
+        if self.im2col {
+            self.ho * self.wo
+        } else {
+            self.hp * self.wo
+        }
+    }
+
+    /// Rows of the column matrix and of the matmul's output.
+    fn rows(&self) -> (usize, usize) {
+        if self.im2col {
+            (self.ci * self.k * self.k, self.co)
+        } else {
+            (self.ci * self.k, self.co * self.k)
+        }
     }
 
     /// The input index that padded index `i` reads along an axis of length `len` (reflect
@@ -334,6 +381,80 @@ fn gather_input_grad(gcols: &[f32], g: Geom) -> Vec<f32> {
     gx
 }
 
+/// im2col's `[Ci·k², B·Ho·Wo]`: row `(ci·k + ky)·k + kx`, column `b·Ho·Wo + r·Wo + c` holds the
+/// zero-padded input at `(b, ci, r + ky, c + kx)`.
+fn gather_im2col(x: &[f32], g: Geom) -> Vec<f32> {
+    let (n, bn) = (g.n(), g.b * g.n());
+    let mut cols = zeroed(g.ci * g.k * g.k * bn);
+    cols.par_chunks_mut(bn).enumerate().for_each(|(row, out)| {
+        let (ci, ky, kx) = (row / (g.k * g.k), row / g.k % g.k, row % g.k);
+        let valid = g.valid_cols(kx);
+        let off = valid.start + kx - g.pad;
+        for b in 0..g.b {
+            let plane = &x[(b * g.ci + ci) * g.h * g.w..][..g.h * g.w];
+            for r in 0..g.ho {
+                let Some(y) = (r + ky).checked_sub(g.pad).filter(|&y| y < g.h) else {
+                    continue;
+                };
+                let src = &plane[y * g.w + off..][..valid.len()];
+                out[b * n + r * g.wo..][valid.clone()].copy_from_slice(src);
+            }
+        }
+    });
+    cols
+}
+
+/// The transpose of [`gather_im2col`] for the input gradient.
+fn im2col_input_grad(gcols: &[f32], g: Geom) -> Vec<f32> {
+    let (n, bn, plane) = (g.n(), g.b * g.n(), g.h * g.w);
+    let mut gx = zeroed(g.b * g.ci * plane);
+    gx.par_chunks_mut(plane).enumerate().for_each(|(p, out)| {
+        let (b, ci) = (p / g.ci, p % g.ci);
+        for ky in 0..g.k {
+            for kx in 0..g.k {
+                let valid = g.valid_cols(kx);
+                let off = valid.start + kx - g.pad;
+                let src = &gcols[((ci * g.k + ky) * g.k + kx) * bn + b * n..][..n];
+                for r in 0..g.ho {
+                    let Some(y) = (r + ky).checked_sub(g.pad).filter(|&y| y < g.h) else {
+                        continue;
+                    };
+                    let s = &src[r * g.wo..][valid.clone()];
+                    for (d, s) in out[y * g.w + off..][..valid.len()].iter_mut().zip(s) {
+                        *d += s;
+                    }
+                }
+            }
+        }
+    });
+    gx
+}
+
+/// `[B, Co, Ho, Wo]` from im2col's `z = W · cols` (`[Co, B·Ho·Wo]`), plus the bias.
+fn im2col_output(z: &[f32], bias: &[f32], g: Geom) -> Vec<f32> {
+    let (bn, plane) = (g.b * g.n(), g.ho * g.wo);
+    let mut y = zeroed(g.b * g.co * plane);
+    y.par_chunks_mut(plane).enumerate().for_each(|(p, out)| {
+        let (b, co) = (p / g.co, p % g.co);
+        for (o, v) in out.iter_mut().zip(&z[co * bn + b * plane..][..plane]) {
+            *o = v + bias[co];
+        }
+    });
+    y
+}
+
+/// The output gradient `[B, Co, Ho, Wo]` as im2col's `[Co, B·Ho·Wo]`.
+fn im2col_output_grad(gy: &[f32], g: Geom) -> Vec<f32> {
+    let (bn, plane) = (g.b * g.n(), g.ho * g.wo);
+    let mut gz = zeroed(g.co * bn);
+    gz.par_chunks_mut(bn).enumerate().for_each(|(co, out)| {
+        for b in 0..g.b {
+            out[b * plane..][..plane].copy_from_slice(&gy[(b * g.co + co) * plane..][..plane]);
+        }
+    });
+    gz
+}
+
 /// The weight gradient `[Co, Ci, k, k]` from `gWm` (`[Co·k, Ci·k]`).
 fn weight_grad(gwm: &[f32], g: Geom) -> Vec<f32> {
     let k = g.k;
@@ -357,14 +478,22 @@ fn forward(
     bias: &FlexTensor,
     pad: usize,
     reflect: bool,
+    im2col: bool,
 ) -> (FlexTensor, Saved) {
-    let g = Geom::new(x, weight, pad, reflect);
+    let g = Geom::new(x, weight, pad, reflect, im2col);
     let (x, weight, bias) = (contiguous(x), contiguous(weight), contiguous(bias));
-    let (rows_in, rows_out, bn) = (g.ci * g.k, g.co * g.k, g.b * g.n());
-    let cols = gather_cols(values(&x), g);
-    let wm = weight_rows(values(&weight), g);
+    let ((rows_in, rows_out), bn) = (g.rows(), g.b * g.n());
+    let (cols, wm) = if im2col {
+        (gather_im2col(values(&x), g), values(&weight).to_vec())
+    } else {
+        (gather_cols(values(&x), g), weight_rows(values(&weight), g))
+    };
     let z = matmul((rows_out, bn, rows_in), &wm, (rows_in, 1), &cols, (bn, 1));
-    let y = sum_rows(&z, values(&bias), g);
+    let y = if im2col {
+        im2col_output(&z, values(&bias), g)
+    } else {
+        sum_rows(&z, values(&bias), g)
+    };
     let saved = Saved {
         cols: Arc::new(cols),
         wm: Arc::new(wm),
@@ -380,8 +509,9 @@ impl ConvRowsBackend for Flex {
         bias: FlexTensor,
         pad: usize,
         reflect: bool,
+        im2col: bool,
     ) -> FlexTensor {
-        forward(&x, &weight, &bias, pad, reflect).0
+        forward(&x, &weight, &bias, pad, reflect, im2col).0
     }
 }
 
@@ -410,18 +540,26 @@ impl Backward<Flex, 3> for ConvRowsGrad {
         if px.is_none() && pw.is_none() {
             return;
         }
-        let (rows_in, rows_out, bn) = (g.ci * g.k, g.co * g.k, g.b * g.n());
-        let gz = scatter_rows(gys, g);
+        let ((rows_in, rows_out), bn) = (g.rows(), g.b * g.n());
+        let gz = if g.im2col {
+            im2col_output_grad(gys, g)
+        } else {
+            scatter_rows(gys, g)
+        };
         if let Some(pw) = pw {
-            // gWm = gz · colsᵀ
+            // gWm = gz · colsᵀ (im2col: already the weight's layout)
             let gwm = matmul((rows_out, rows_in, bn), &gz, (bn, 1), &cols, (1, bn));
-            let gw = weight_grad(&gwm, g);
+            let gw = if g.im2col { gwm } else { weight_grad(&gwm, g) };
             grads.register::<Flex>(pw.id, tensor(gw, vec![g.co, g.ci, g.k, g.k]));
         }
         if let Some(px) = px {
             // gcols = Wmᵀ · gz
             let gcols = matmul((rows_in, bn, rows_out), &wm, (1, rows_in), &gz, (bn, 1));
-            let gx = gather_input_grad(&gcols, g);
+            let gx = if g.im2col {
+                im2col_input_grad(&gcols, g)
+            } else {
+                gather_input_grad(&gcols, g)
+            };
             grads.register::<Flex>(px.id, tensor(gx, vec![g.b, g.ci, g.h, g.w]));
         }
     }
@@ -434,6 +572,7 @@ impl<C: CheckpointStrategy> ConvRowsBackend for Autodiff<Flex, C> {
         bias: FloatTensor<Self>,
         pad: usize,
         reflect: bool,
+        im2col: bool,
     ) -> FloatTensor<Self> {
         let prep = ConvRowsGrad
             .prepare::<C>([x.node(), weight.node(), bias.node()])
@@ -445,6 +584,7 @@ impl<C: CheckpointStrategy> ConvRowsBackend for Autodiff<Flex, C> {
             bias.primitive(),
             pad,
             reflect,
+            im2col,
         );
         match prep {
             OpsKind::Tracked(prep) => prep.finish(saved, y),

@@ -3,13 +3,13 @@
 use burn::module::{Module, Param};
 use burn::nn::conv::{Conv2d, Conv2dConfig};
 use burn::nn::{Initializer, InstanceNorm, InstanceNormConfig, PaddingConfig2d};
-use burn::tensor::activation::{leaky_relu, relu};
+use burn::tensor::activation::relu;
 use burn::tensor::module::{conv2d, interpolate};
 use burn::tensor::ops::{ConvOptions, InterpolateMode, InterpolateOptions, PadMode};
 use burn::tensor::{Device, Tensor, TensorData};
 
 use crate::config::{InitType, ModelConfig};
-use crate::fused::norm_act;
+use crate::fused::{self, norm_act};
 use crate::fused_conv;
 
 /// Number of modules in CUT's `ResnetGenerator` sequential for `n_blocks` residual blocks.
@@ -137,10 +137,10 @@ pub fn conv2d_rows(
     }
 }
 
-/// Input channels up to which a training conv keeps the composed im2col ([`conv2d_gemm`]) on
-/// Flex rather than the fused row split: with one input channel the row split's matmul output
-/// (`Co·k` rows) dwarfs its input, and im2col's `Ci·k²` columns are few (`conv_probe`: G's 7×7
-/// stem 29 ms composed im2col against 44 ms fused rows, forward + backward).
+/// Input channels up to which a training conv takes the fused im2col rather than the fused row
+/// split on Flex: with one input channel the row split's matmul output (`Co·k` rows) dwarfs its
+/// input, and im2col's `Ci·k²` columns are few (`conv_probe`: G's 7×7 stem 29 ms composed im2col
+/// against 44 ms fused rows, forward + backward).
 const FUSED_MIN_IN: usize = 4;
 
 /// Output channels a conv is widened to (zero filters, sliced off again) so that Flex computes
@@ -191,6 +191,12 @@ pub fn conv_reflect(c: &Conv2d, x: Tensor<4>, p: usize) -> Tensor<4> {
 /// now takes the row split, which avoids that weight-gradient conv altogether).
 /// Per shape, measured on the 2-core box (`examples/conv_probe.rs`):
 /// * no weight gradient (inference, the frozen D): Flex's conv, the fastest forward;
+/// * training on Flex: the fused ops of [`fused_conv`], the row split for more than
+///   [`FUSED_MIN_IN`] inputs and im2col otherwise: forward + backward up to 2.4× faster than
+///   the composed forms below (CUT's 16 → 32 conv at 96²: 80 → 34 ms), the small D convs
+///   within ±1 ms;
+///
+/// and, composed of Burn ops, for other backends (or with `GANSLAM_UNFUSED=conv`):
 /// * no more outputs than inputs (residual blocks, up-convs, the heads of G and D):
 ///   [`conv2d_rows`], which moves `(Ci + Co)·k` values per pixel instead of `Ci·k²` (the 7×7
 ///   16 → 1 head at 102²: 127 → 46 ms; 32 → 16 at 96²: 110 → 55 ms);
@@ -207,11 +213,14 @@ pub fn conv_forward(c: &Conv2d, x: Tensor<4>) -> Tensor<4> {
     let Some(pad) = trainable_pad(c) else {
         return c.forward(x);
     };
-    if ci > FUSED_MIN_IN {
-        let bias = c.bias.as_ref().map(|b| b.val());
-        if let Some(y) = fused_conv::conv_rows(&x, &w, bias.as_ref(), pad, false) {
-            return y;
-        }
+    let bias = c.bias.as_ref().map(|b| b.val());
+    let fused = if ci > FUSED_MIN_IN {
+        fused_conv::conv_rows(&x, &w, bias.as_ref(), pad, false)
+    } else {
+        fused_conv::conv_im2col(&x, &w, bias.as_ref(), pad)
+    };
+    if let Some(y) = fused {
+        return y;
     }
     if co <= ci {
         return conv2d_rows(x, w, c.bias.as_ref().map(|b| b.val()), pad);
@@ -523,7 +532,7 @@ impl Discriminator {
 
     /// Raw patch scores (30×30 for a 256² input with 3 layers).
     pub fn forward(&self, x: Tensor<4>) -> Tensor<4> {
-        let mut h = blur_down(leaky_relu(conv_forward(&self.first, x), 0.2));
+        let mut h = blur_down(fused::leaky_relu(conv_forward(&self.first, x), 0.2));
         for (c, n) in self.mids.iter().zip(&self.mid_norms) {
             h = blur_down(norm_act(n, conv_forward(c, h), 0.2));
         }

@@ -62,10 +62,12 @@ fn check_mode(b: usize, ci: usize, co: usize, k: usize, pad: usize, side: usize,
         let gb = conv.bias.as_ref().unwrap().val().grad(&g).unwrap();
         (y.detach().inner(), gx, gw, gb)
     };
+    // Training on Flex, both forms run as fused ops: the row split, and im2col for ≤ 4 inputs.
+    let w = conv.weight.val();
     if ci > 4 {
-        // The row split runs as the fused op on Flex.
-        let w = conv.weight.val();
         assert!(gan::fused_conv::conv_rows(&x, &w, None, pad, reflect).is_some());
+    } else {
+        assert!(gan::fused_conv::conv_im2col(&x, &w, None, pad).is_some());
     }
     let (y0, gx0, gw0, gb0) = run(false);
     let (y1, gx1, gw1, gb1) = run(true);
@@ -84,6 +86,8 @@ fn check_mode(b: usize, ci: usize, co: usize, k: usize, pad: usize, side: usize,
 #[test]
 fn conv_paths_match_flex_conv() {
     check(2, 1, 16, 7, 0, 40); // im2col, ≤ 4 input channels (G stem)
+    check(1, 1, 16, 4, 1, 33); // im2col, zero pad 1 (D's first conv)
+    check(2, 3, 5, 3, 2, 9); // im2col, pad 2
     check(2, 64, 64, 3, 0, 26); // rows (residual block)
     check(1, 16, 32, 4, 1, 48); // im2col, D layer (4×4, zero pad 1)
     check(2, 32, 16, 3, 1, 96); // rows (G up-conv at 96²)
@@ -134,6 +138,26 @@ fn fused_norm_act_matches_instance_norm() {
             assert!(dy < 1e-5, "{tag}: y differs by {dy:e}");
             assert!(dx < 1e-4, "{tag}: dx differs by {dx:e}");
         }
+    }
+    // The bare activation (D's first layer).
+    let x =
+        Tensor::<4>::random([2, 3, 40, 41], Distribution::Uniform(-1.0, 1.0), &dev).require_grad();
+    for slope in [0.0f32, 0.2] {
+        let run = |fused: bool| {
+            let y = if fused {
+                gan::fused::leaky_relu(x.clone(), slope)
+            } else if slope == 0.0 {
+                relu(x.clone())
+            } else {
+                leaky_relu(x.clone(), f64::from(slope))
+            };
+            let g = (y.clone() * y.clone().cos()).sum().backward();
+            (y.detach().inner(), x.grad(&g).unwrap())
+        };
+        let ((y0, g0), (y1, g1)) = (run(false), run(true));
+        assert_eq!(y0.into_data(), y1.into_data(), "slope {slope}");
+        let d = max_rel_diff(g1, g0);
+        assert!(d < 1e-6, "slope {slope}: dx differs by {d:e}");
     }
     // Untracked tensors (inference) take Burn's ops: the same bits.
     let norm = InstanceNormConfig::new(4)
