@@ -26,7 +26,7 @@ use burn::backend::tensor::FloatTensor;
 use burn::backend::{Backend, Dispatch, DispatchDevice, Flex, backend_extension};
 use burn::nn::InstanceNorm;
 use burn::tensor::activation::relu;
-use burn::tensor::{DType, Tensor, TensorData};
+use burn::tensor::{DType, Shape, Tensor, TensorData};
 use rayon::prelude::*;
 use std::sync::OnceLock;
 
@@ -52,7 +52,14 @@ pub fn leaky_relu<const D: usize>(x: Tensor<D>, slope: f32) -> Tensor<D> {
             slope,
         ));
     }
-    if slope == 0.0 {
+    burn_act(x, slope)
+}
+
+/// `act(x)` with Burn's own activations (identity for `slope` 1).
+fn burn_act<const D: usize>(x: Tensor<D>, slope: f32) -> Tensor<D> {
+    if slope == 1.0 {
+        x
+    } else if slope == 0.0 {
         relu(x)
     } else {
         burn::tensor::activation::leaky_relu(x, f64::from(slope))
@@ -82,14 +89,7 @@ pub fn norm_act<const D: usize>(norm: &InstanceNorm, x: Tensor<D>, slope: f32) -
             slope,
         ));
     }
-    let y = norm.forward(x);
-    if slope == 1.0 {
-        y
-    } else if slope == 0.0 {
-        relu(y)
-    } else {
-        burn::tensor::activation::leaky_relu(y, f64::from(slope))
-    }
+    burn_act(norm.forward(x), slope)
 }
 
 /// Whether [`norm_act`] runs the fused op on `x`: a tracked f32 tensor on Flex, no affine.
@@ -124,7 +124,7 @@ fn map_elems(x: &FlexTensor, f: impl Fn(f32) -> f32 + Sync) -> FlexTensor {
                 *o = f(v);
             }
         });
-    FlexTensor::from_data(TensorData::new(y, shape))
+    tensor(y, shape)
 }
 
 #[derive(Debug)]
@@ -149,7 +149,7 @@ impl Backward<Flex, 1> for ActGrad {
                     }
                 });
             let shape = grad.layout().shape().clone();
-            grads.register::<Flex>(parent.id, FlexTensor::from_data(TensorData::new(dx, shape)));
+            grads.register::<Flex>(parent.id, tensor(dx, shape));
         }
     }
 }
@@ -215,7 +215,7 @@ fn blur_forward(x: &FlexTensor) -> FlexTensor {
                 }
             }
         });
-    FlexTensor::from_data(TensorData::new(y, vec![shape[0], shape[1], g.ho, g.wo]))
+    tensor(y, vec![shape[0], shape[1], g.ho, g.wo])
 }
 
 /// The transpose of [`blur_forward`]: each output gradient spread over the 3×3 inputs it read.
@@ -242,7 +242,7 @@ fn blur_backward(shape: &[usize], grad: &FlexTensor) -> FlexTensor {
                 }
             }
         });
-    FlexTensor::from_data(TensorData::new(gx, shape.to_vec()))
+    tensor(gx, shape.to_vec())
 }
 
 #[derive(Debug)]
@@ -358,6 +358,11 @@ pub(crate) fn zeroed(n: usize) -> Vec<f32> {
     v
 }
 
+/// A Flex tensor owning `v` (no copy).
+pub(crate) fn tensor(v: Vec<f32>, shape: impl Into<Shape>) -> FlexTensor {
+    FlexTensor::from_data(TensorData::new(v, shape))
+}
+
 /// `t`'s values as one contiguous f32 slice, copying only when it is a strided view.
 pub(crate) fn contiguous(t: &FlexTensor) -> FlexTensor {
     if t.as_slice::<f32>().is_some() {
@@ -367,10 +372,10 @@ pub(crate) fn contiguous(t: &FlexTensor) -> FlexTensor {
     }
 }
 
-/// `t`'s values; [`norm_act`] passes only f32 tensors, and [`contiguous`] made them one slice.
+/// `t`'s values; the fused ops run only on f32 tensors, and [`contiguous`] made them one slice.
 pub(crate) fn values(t: &FlexTensor) -> &[f32] {
     t.as_slice::<f32>()
-        .expect("norm_act: a contiguous f32 tensor (checked by the caller)")
+        .expect("fused ops: a contiguous f32 tensor (checked by the caller)")
 }
 
 /// Planes of `t`: `[B, C, rest...]` → (B·C, elements per plane).
@@ -444,25 +449,11 @@ fn forward(x: &FlexTensor, eps: f32, slope: f32) -> (FlexTensor, FlexTensor, Vec
                 *o = (v - mean) * *s;
             }
         });
-    let xhat = FlexTensor::from_data(TensorData::new(xhat, shape.clone()));
+    let xhat = tensor(xhat, shape);
     if slope == 1.0 {
         return (xhat.clone(), xhat, inv_std);
     }
-    let xh = values(&xhat);
-    let mut y = zeroed(bc * n);
-    y.par_chunks_mut(n.max(1))
-        .zip(xh.par_chunks(n.max(1)))
-        .with_min_len(min_planes(n))
-        .for_each(|(out, xh)| {
-            for (o, &v) in out.iter_mut().zip(xh) {
-                *o = act(v, slope);
-            }
-        });
-    (
-        FlexTensor::from_data(TensorData::new(y, shape)),
-        xhat,
-        inv_std,
-    )
+    (map_elems(&xhat, |v| act(v, slope)), xhat, inv_std)
 }
 
 /// The input gradient: with `g' = g · act'(x̂)`, `dx = s · (g' − mean(g') − x̂ · mean(g' · x̂))`
@@ -489,5 +480,5 @@ fn backward(saved: &Saved, grad: &FlexTensor) -> FlexTensor {
                 *o = s * (g * d(v) - m1 - v * m2);
             }
         });
-    FlexTensor::from_data(TensorData::new(dx, shape))
+    tensor(dx, shape)
 }

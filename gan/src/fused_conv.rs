@@ -19,11 +19,11 @@ use burn::backend::autodiff::ops::{Backward, Ops, OpsKind};
 use burn::backend::flex::FlexTensor;
 use burn::backend::tensor::FloatTensor;
 use burn::backend::{Backend, Dispatch, Flex, backend_extension};
-use burn::tensor::{Tensor, TensorData};
+use burn::tensor::Tensor;
 use rayon::prelude::*;
 use std::sync::Arc;
 
-use crate::fused::{contiguous, on_flex_f32, unfused, values, zeroed};
+use crate::fused::{contiguous, on_flex_f32, tensor, unfused, values, zeroed};
 
 #[backend_extension(Flex, Autodiff)]
 pub trait ConvRowsBackend: Backend {
@@ -151,6 +151,12 @@ impl Geom {
         }
     }
 
+    /// Row blocks per output channel in the matmul's output: the `k` kernel rows of the row
+    /// split, one for im2col.
+    fn blocks(&self) -> usize {
+        if self.im2col { 1 } else { self.k }
+    }
+
     /// Rows of the column matrix and of the matmul's output.
     fn rows(&self) -> (usize, usize) {
         if self.im2col {
@@ -246,10 +252,6 @@ fn matmul(
     out
 }
 
-fn tensor(v: Vec<f32>, shape: Vec<usize>) -> FlexTensor {
-    FlexTensor::from_data(TensorData::new(v, shape))
-}
-
 /// `[Ci·k, B·Hp·Wo]`: row `ci·k + kx`, column `b·Hp·Wo + r·Wo + c` holds the padded input at
 /// `(b, ci, r, c + kx)`.
 fn gather_cols(x: &[f32], g: Geom) -> Vec<f32> {
@@ -287,31 +289,44 @@ fn gather_cols(x: &[f32], g: Geom) -> Vec<f32> {
 
 /// The weight `[Co, Ci, k, k]` as `[Co·k, Ci·k]` (row `co·k + ky`, column `ci·k + kx`).
 fn weight_rows(w: &[f32], g: Geom) -> Vec<f32> {
+    permute_weight(w, g, true)
+}
+
+/// Index `(co, ci, ky, kx)` of the weight layout `[Co, Ci, k, k]` and of the row split's
+/// `[Co·k, Ci·k]`; `to_rows` copies from the first into the second, otherwise back.
+fn permute_weight(src: &[f32], g: Geom, to_rows: bool) -> Vec<f32> {
     let k = g.k;
-    let mut wm = vec![0f32; g.co * k * g.ci * k];
+    let mut dst = vec![0f32; g.co * g.ci * k * k];
     for co in 0..g.co {
         for ci in 0..g.ci {
             for ky in 0..k {
                 for kx in 0..k {
-                    wm[(co * k + ky) * g.ci * k + ci * k + kx] =
-                        w[((co * g.ci + ci) * k + ky) * k + kx];
+                    let plain = ((co * g.ci + ci) * k + ky) * k + kx;
+                    let rows = (co * k + ky) * g.ci * k + ci * k + kx;
+                    let (d, s) = if to_rows {
+                        (rows, plain)
+                    } else {
+                        (plain, rows)
+                    };
+                    dst[d] = src[s];
                 }
             }
         }
     }
-    wm
+    dst
 }
 
 /// `[B, Co, Ho, Wo]` from `z = Wm · cols` (`[Co·k, B·Hp·Wo]`): the sum over `ky` of row
-/// block `co·k + ky` shifted up by `ky`, plus the bias.
+/// block `co·k + ky` shifted up by `ky`, plus the bias. For im2col (one block, `[Co, B·Ho·Wo]`)
+/// that is `z` transposed to batch-major, plus the bias.
 fn sum_rows(z: &[f32], bias: &[f32], g: Geom) -> Vec<f32> {
-    let (n, bn, plane) = (g.n(), g.b * g.n(), g.ho * g.wo);
+    let (n, bn, plane, kb) = (g.n(), g.b * g.n(), g.ho * g.wo, g.blocks());
     let mut y = zeroed(g.b * g.co * plane);
     y.par_chunks_mut(plane).enumerate().for_each(|(p, out)| {
         let (b, co) = (p / g.co, p % g.co);
         out.fill(bias[co]);
-        for ky in 0..g.k {
-            let src = &z[(co * g.k + ky) * bn + b * n + ky * g.wo..][..plane];
+        for ky in 0..kb {
+            let src = &z[(co * kb + ky) * bn + b * n + ky * g.wo..][..plane];
             for (o, s) in out.iter_mut().zip(src) {
                 *o += s;
             }
@@ -320,13 +335,13 @@ fn sum_rows(z: &[f32], bias: &[f32], g: Geom) -> Vec<f32> {
     y
 }
 
-/// The gradient of `z` from the output's: row block `co·k + ky` holds `gy[b, co]` shifted
-/// down by `ky`, zeros elsewhere.
+/// The gradient of `z` from the output's, the transpose of [`sum_rows`]: row block
+/// `co·k + ky` holds `gy[b, co]` shifted down by `ky`, zeros elsewhere.
 fn scatter_rows(gy: &[f32], g: Geom) -> Vec<f32> {
-    let (n, bn, plane) = (g.n(), g.b * g.n(), g.ho * g.wo);
-    let mut gz = zeroed(g.co * g.k * bn);
+    let (n, bn, plane, kb) = (g.n(), g.b * g.n(), g.ho * g.wo, g.blocks());
+    let mut gz = zeroed(g.co * kb * bn);
     gz.par_chunks_mut(bn).enumerate().for_each(|(row, out)| {
-        let (co, ky) = (row / g.k, row % g.k);
+        let (co, ky) = (row / kb, row % kb);
         for b in 0..g.b {
             let src = &gy[(b * g.co + co) * plane..][..plane];
             out[b * n + ky * g.wo..][..plane].copy_from_slice(src);
@@ -430,46 +445,9 @@ fn im2col_input_grad(gcols: &[f32], g: Geom) -> Vec<f32> {
     gx
 }
 
-/// `[B, Co, Ho, Wo]` from im2col's `z = W · cols` (`[Co, B·Ho·Wo]`), plus the bias.
-fn im2col_output(z: &[f32], bias: &[f32], g: Geom) -> Vec<f32> {
-    let (bn, plane) = (g.b * g.n(), g.ho * g.wo);
-    let mut y = zeroed(g.b * g.co * plane);
-    y.par_chunks_mut(plane).enumerate().for_each(|(p, out)| {
-        let (b, co) = (p / g.co, p % g.co);
-        for (o, v) in out.iter_mut().zip(&z[co * bn + b * plane..][..plane]) {
-            *o = v + bias[co];
-        }
-    });
-    y
-}
-
-/// The output gradient `[B, Co, Ho, Wo]` as im2col's `[Co, B·Ho·Wo]`.
-fn im2col_output_grad(gy: &[f32], g: Geom) -> Vec<f32> {
-    let (bn, plane) = (g.b * g.n(), g.ho * g.wo);
-    let mut gz = zeroed(g.co * bn);
-    gz.par_chunks_mut(bn).enumerate().for_each(|(co, out)| {
-        for b in 0..g.b {
-            out[b * plane..][..plane].copy_from_slice(&gy[(b * g.co + co) * plane..][..plane]);
-        }
-    });
-    gz
-}
-
 /// The weight gradient `[Co, Ci, k, k]` from `gWm` (`[Co·k, Ci·k]`).
 fn weight_grad(gwm: &[f32], g: Geom) -> Vec<f32> {
-    let k = g.k;
-    let mut gw = vec![0f32; g.co * g.ci * k * k];
-    for co in 0..g.co {
-        for ci in 0..g.ci {
-            for ky in 0..k {
-                for kx in 0..k {
-                    gw[((co * g.ci + ci) * k + ky) * k + kx] =
-                        gwm[(co * k + ky) * g.ci * k + ci * k + kx];
-                }
-            }
-        }
-    }
-    gw
+    permute_weight(gwm, g, false)
 }
 
 fn forward(
@@ -489,11 +467,7 @@ fn forward(
         (gather_cols(values(&x), g), weight_rows(values(&weight), g))
     };
     let z = matmul((rows_out, bn, rows_in), &wm, (rows_in, 1), &cols, (bn, 1));
-    let y = if im2col {
-        im2col_output(&z, values(&bias), g)
-    } else {
-        sum_rows(&z, values(&bias), g)
-    };
+    let y = sum_rows(&z, values(&bias), g);
     let saved = Saved {
         cols: Arc::new(cols),
         wm: Arc::new(wm),
@@ -541,11 +515,7 @@ impl Backward<Flex, 3> for ConvRowsGrad {
             return;
         }
         let ((rows_in, rows_out), bn) = (g.rows(), g.b * g.n());
-        let gz = if g.im2col {
-            im2col_output_grad(gys, g)
-        } else {
-            scatter_rows(gys, g)
-        };
+        let gz = scatter_rows(gys, g);
         if let Some(pw) = pw {
             // gWm = gz · colsᵀ (im2col: already the weight's layout)
             let gwm = matmul((rows_out, rows_in, bn), &gz, (bn, 1), &cols, (1, bn));

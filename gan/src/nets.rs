@@ -223,17 +223,16 @@ pub fn conv_forward(c: &Conv2d, x: Tensor<4>) -> Tensor<4> {
         return y;
     }
     if co <= ci {
-        return conv2d_rows(x, w, c.bias.as_ref().map(|b| b.val()), pad);
+        return conv2d_rows(x, w, bias, pad);
     }
     let [_, _, h, wd] = x.dims();
     let cols = ci * k * k * b * (h + 2 * pad + 1 - k) * (wd + 2 * pad + 1 - k);
     if cols <= GEMM_MAX_COLS {
-        return conv2d_gemm(x, w, c.bias.as_ref().map(|b| b.val()), pad);
+        return conv2d_gemm(x, w, bias, pad);
     }
     if b > 4 || co > 16 {
         return c.forward(x);
     }
-    let bias = c.bias.as_ref().map(|b| b.val());
     if ci <= 4 {
         return conv2d_gemm(x, w, bias, pad);
     }
