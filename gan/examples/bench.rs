@@ -1,6 +1,8 @@
 //! Speed benchmark (not a test): CUT training iterations/s for presets and generator inference.
 //!
-//! `cargo run --release -p gan --example bench -- [--iters N] [--warmup W] [--train-only] CONFIG.json...`
+//! `cargo run --release -p gan --example bench -- [--iters N] [--warmup W] [--train-only | --infer-only] CONFIG.json...`
+//! Inference is timed twice in one run, with the Winograd 3×3 convs (`gan::winograd`) and
+//! with Flex's conv, and the largest output difference between the two is printed.
 //! Inputs are uniform random maps in [-1, 1], as `scripts/torch_cut_bench.py` and
 //! torch_cpu_bench.md use, so no data loading is timed. Prints one JSON line per measurement.
 use std::path::PathBuf;
@@ -51,6 +53,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let mut iters = 10usize;
     let mut warmup = 3usize;
     let mut train_only = false;
+    let mut infer_only = false;
     let mut configs = Vec::new();
     let mut args = std::env::args().skip(1);
     while let Some(a) = args.next() {
@@ -59,6 +62,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             "--warmup" => warmup = args.next().ok_or("--warmup N")?.parse()?,
             // For profiles of the iteration alone.
             "--train-only" => train_only = true,
+            "--infer-only" => infer_only = true,
             _ => configs.push(PathBuf::from(a)),
         }
     }
@@ -70,32 +74,34 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         cfg.lambda_paired = 0.0;
         cfg.min_known = 0.0;
         let s = cfg.model.size;
-        let dev = Device::flex().autodiff();
-        let mut t = Trainer::new(cfg.clone(), random_data(s, 8, 1), dev)?;
-        for _ in 0..warmup {
-            t.step();
-        }
-        let (times, cpus): (Vec<f64>, Vec<f64>) = (0..iters)
-            .map(|_| {
-                timed(|| {
-                    t.step();
+        if !infer_only {
+            let dev = Device::flex().autodiff();
+            let mut t = Trainer::new(cfg.clone(), random_data(s, 8, 1), dev)?;
+            for _ in 0..warmup {
+                t.step();
+            }
+            let (times, cpus): (Vec<f64>, Vec<f64>) = (0..iters)
+                .map(|_| {
+                    timed(|| {
+                        t.step();
+                    })
                 })
-            })
-            .unzip();
-        let m = median(times.clone());
-        println!(
-            "{{\"bench\":\"train_iter\",\"config\":\"{}\",\"size\":{s},\"ngf\":{},\"n_blocks\":{},\"ndf\":{},\"threads\":{threads},\"median_s\":{m:.4},\"min_s\":{:.4},\"max_s\":{:.4},\"cpu_median_s\":{:.4},\"it_per_s\":{:.3},\"g_params\":{},\"d_params\":{}}}",
-            path.display(),
-            cfg.model.ngf,
-            cfg.model.n_blocks,
-            cfg.model.ndf,
-            times.iter().cloned().fold(f64::INFINITY, f64::min),
-            times.iter().cloned().fold(0.0, f64::max),
-            median(cpus),
-            1.0 / m,
-            t.g.num_params(),
-            t.d.num_params()
-        );
+                .unzip();
+            let m = median(times.clone());
+            println!(
+                "{{\"bench\":\"train_iter\",\"config\":\"{}\",\"size\":{s},\"ngf\":{},\"n_blocks\":{},\"ndf\":{},\"threads\":{threads},\"median_s\":{m:.4},\"min_s\":{:.4},\"max_s\":{:.4},\"cpu_median_s\":{:.4},\"it_per_s\":{:.3},\"g_params\":{},\"d_params\":{}}}",
+                path.display(),
+                cfg.model.ngf,
+                cfg.model.n_blocks,
+                cfg.model.ndf,
+                times.iter().cloned().fold(f64::INFINITY, f64::min),
+                times.iter().cloned().fold(0.0, f64::max),
+                median(cpus),
+                1.0 / m,
+                t.g.num_params(),
+                t.d.num_params()
+            );
+        }
         if train_only {
             continue;
         }
@@ -108,21 +114,42 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                 Distribution::Uniform(-1.0, 1.0),
                 &d,
             );
-            for _ in 0..2 {
-                let _ = g.forward(x.clone()).into_data();
+            let run = |winograd: bool| {
+                gan::winograd::set_enabled(winograd);
+                let mut out = Vec::new();
+                let t = timed(|| {
+                    out = g
+                        .forward(x.clone())
+                        .into_data()
+                        .try_to_vec::<f32>()
+                        .expect("f32 output")
+                });
+                (t, out)
+            };
+            // Warm-up, and the largest output difference between the two paths.
+            let (_, fast) = run(true);
+            let (_, plain) = run(false);
+            let diff = fast
+                .iter()
+                .zip(&plain)
+                .fold(0f32, |m, (a, b)| m.max((a - b).abs()));
+            // Alternating rounds, so load changes hit both paths alike.
+            let mut t = [(Vec::new(), Vec::new()), (Vec::new(), Vec::new())];
+            for _ in 0..5 {
+                for (i, on) in [true, false].into_iter().enumerate() {
+                    let ((wall, cpu), _) = run(on);
+                    t[i].0.push(wall);
+                    t[i].1.push(cpu);
+                }
             }
-            let (times, cpus): (Vec<f64>, Vec<f64>) = (0..5)
-                .map(|_| {
-                    timed(|| {
-                        let _ = g.forward(x.clone()).into_data();
-                    })
-                })
-                .unzip();
+            gan::winograd::set_enabled(true);
+            let [(w_on, c_on), (w_off, c_off)] = t;
+            let (w_on, c_on, w_off, c_off) =
+                (median(w_on), median(c_on), median(w_off), median(c_off));
             println!(
-                "{{\"bench\":\"g_inference\",\"config\":\"{}\",\"side\":{side},\"threads\":{threads},\"median_s\":{:.4},\"cpu_median_s\":{:.4}}}",
+                "{{\"bench\":\"g_inference\",\"config\":\"{}\",\"side\":{side},\"threads\":{threads},\"median_s\":{w_on:.4},\"cpu_median_s\":{c_on:.4},\"flex_conv_median_s\":{w_off:.4},\"flex_conv_cpu_median_s\":{c_off:.4},\"cpu_ratio\":{:.3},\"max_abs_diff\":{diff:.2e}}}",
                 path.display(),
-                median(times),
-                median(cpus)
+                c_off / c_on
             );
             if side == s {
                 break;

@@ -11,9 +11,10 @@
 //! reads its reflect padding in place instead of concatenating a padded copy, and its backward
 //! is the direct transpose instead of Flex's transposed conv.
 //!
-//! Reached through Burn's `backend_extension` (Flex, and Autodiff over Flex). The ops run only
-//! on tracked f32 tensors on Flex; inference, other dtypes and other backends keep Burn's ops,
-//! so the shipped model's outputs do not change. Every plane is computed by one task in a fixed
+//! Reached through Burn's `backend_extension` (Flex, and Autodiff over Flex). The ops run on
+//! f32 tensors on Flex, tracked or not (inference gains the same two passes; with the Winograd
+//! convs of [`crate::winograd`] a cleaned map differs from Burn's ops by float rounding only);
+//! other dtypes and other backends keep Burn's ops. Every plane is computed by one task in a fixed
 //! order, so results do not depend on the thread count. Values and gradients agree with the
 //! composed ops to float rounding (tests in `tests/fast_paths.rs`).
 use burn::backend::autodiff::Autodiff;
@@ -42,11 +43,11 @@ pub trait NormActBackend: Backend {
     fn leaky_relu(x: FloatTensor<Self>, slope: f32) -> FloatTensor<Self>;
 }
 
-/// `act(x)` (`slope` 0: ReLU, else LeakyReLU): the fused op on tracked f32 tensors on Flex
+/// `act(x)` (`slope` 0: ReLU, else LeakyReLU): the fused op on f32 tensors on Flex
 /// (branch-free and on rayon; Burn's is a compare, a multiply and a masked select, each a pass
 /// forward and backward), Burn's activation otherwise.
 pub fn leaky_relu<const D: usize>(x: Tensor<D>, slope: f32) -> Tensor<D> {
-    if on_flex_f32(&x) && x.is_tracked() && !unfused("act") {
+    if on_flex_f32(&x) && !unfused("act") {
         return Tensor::from_dispatch(<Dispatch as NormActBackend>::leaky_relu(
             x.into_dispatch(),
             slope,
@@ -66,11 +67,11 @@ fn burn_act<const D: usize>(x: Tensor<D>, slope: f32) -> Tensor<D> {
     }
 }
 
-/// [`crate::nets::blur_down`] as the fused op when `x` is a tracked f32 tensor on Flex of at
+/// [`crate::nets::blur_down`] as the fused op when `x` is an f32 tensor on Flex of at
 /// least 2×2; `None` otherwise.
 pub fn blur_down(x: &Tensor<4>) -> Option<Tensor<4>> {
     let [_, _, h, w] = x.dims();
-    if !(on_flex_f32(x) && x.is_tracked() && h >= 2 && w >= 2) || unfused("blur") {
+    if !(on_flex_f32(x) && h >= 2 && w >= 2) || unfused("blur") {
         return None;
     }
     Some(Tensor::from_dispatch(
@@ -92,9 +93,9 @@ pub fn norm_act<const D: usize>(norm: &InstanceNorm, x: Tensor<D>, slope: f32) -
     burn_act(norm.forward(x), slope)
 }
 
-/// Whether [`norm_act`] runs the fused op on `x`: a tracked f32 tensor on Flex, no affine.
+/// Whether [`norm_act`] runs the fused op on `x`: an f32 tensor on Flex, no affine.
 pub fn takes_fused_op<const D: usize>(norm: &InstanceNorm, x: &Tensor<D>) -> bool {
-    !norm.affine && on_flex_f32(x) && x.is_tracked() && !unfused("norm")
+    !norm.affine && on_flex_f32(x) && !unfused("norm")
 }
 
 impl NormActBackend for Flex {

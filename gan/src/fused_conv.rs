@@ -38,6 +38,15 @@ pub trait ConvRowsBackend: Backend {
         reflect: bool,
         im2col: bool,
     ) -> FloatTensor<Self>;
+
+    /// A stride-1 3×3 conv with zero padding `pad` (≤ 1) as Winograd F(4×4, 3×3), for
+    /// untracked tensors ([`crate::winograd`]); a tracked call takes the row split instead.
+    fn conv3x3_winograd(
+        x: FloatTensor<Self>,
+        weight: FloatTensor<Self>,
+        bias: FloatTensor<Self>,
+        pad: usize,
+    ) -> FloatTensor<Self>;
 }
 
 /// The fused row-split conv where it applies: a tracked f32 input or weight on Flex. `None`
@@ -487,6 +496,15 @@ impl ConvRowsBackend for Flex {
     ) -> FlexTensor {
         forward(&x, &weight, &bias, pad, reflect, im2col).0
     }
+
+    fn conv3x3_winograd(
+        x: FlexTensor,
+        weight: FlexTensor,
+        bias: FlexTensor,
+        pad: usize,
+    ) -> FlexTensor {
+        crate::winograd::forward(&x, &weight, &bias, pad)
+    }
 }
 
 #[derive(Debug)]
@@ -559,6 +577,30 @@ impl<C: CheckpointStrategy> ConvRowsBackend for Autodiff<Flex, C> {
         match prep {
             OpsKind::Tracked(prep) => prep.finish(saved, y),
             OpsKind::UnTracked(prep) => prep.finish(y),
+        }
+    }
+    fn conv3x3_winograd(
+        x: FloatTensor<Self>,
+        weight: FloatTensor<Self>,
+        bias: FloatTensor<Self>,
+        pad: usize,
+    ) -> FloatTensor<Self> {
+        let prep = ConvRowsGrad
+            .prepare::<C>([x.node(), weight.node(), bias.node()])
+            .compute_bound()
+            .stateful();
+        match prep {
+            OpsKind::Tracked(prep) => {
+                let (x, w, b) = (x.primitive(), weight.primitive(), bias.primitive());
+                let (y, saved) = forward(x, w, b, pad, false, false);
+                prep.finish(saved, y)
+            }
+            OpsKind::UnTracked(prep) => prep.finish(crate::winograd::forward(
+                x.primitive(),
+                weight.primitive(),
+                bias.primitive(),
+                pad,
+            )),
         }
     }
 }

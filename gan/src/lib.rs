@@ -17,6 +17,7 @@ pub mod fused_conv;
 pub mod nce;
 pub mod nets;
 pub mod train;
+pub mod winograd;
 
 pub use burn::tensor::Device;
 pub use clean::{CleanOptions, Cleaner};

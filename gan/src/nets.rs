@@ -10,7 +10,7 @@ use burn::tensor::{Device, Tensor, TensorData};
 
 use crate::config::{InitType, ModelConfig};
 use crate::fused::{self, norm_act};
-use crate::fused_conv;
+use crate::{fused_conv, winograd};
 
 /// Number of modules in CUT's `ResnetGenerator` sequential for `n_blocks` residual blocks.
 pub fn generator_len(n_blocks: usize) -> usize {
@@ -211,6 +211,9 @@ pub fn conv_forward(c: &Conv2d, x: Tensor<4>) -> Tensor<4> {
     let [co, ci, k, _] = w.dims();
     let b = x.dims()[0];
     let Some(pad) = trainable_pad(c) else {
+        if let Some(y) = winograd::conv(c, &x) {
+            return y;
+        }
         return c.forward(x);
     };
     let bias = c.bias.as_ref().map(|b| b.val());

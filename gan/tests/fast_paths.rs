@@ -9,6 +9,7 @@ use burn::tensor::{Device, Distribution, Tensor};
 use gan::fused::{norm_act, takes_fused_op};
 use gan::nce::{qs_attention, qs_select};
 use gan::nets::{conv_forward, conv_reflect, reflect as reflect_pad};
+use gan::winograd;
 
 fn max_rel_diff(a: Tensor<4>, b: Tensor<4>) -> f32 {
     let a: Vec<f32> = a.into_data().try_into_vec_as::<f32>().unwrap();
@@ -101,7 +102,7 @@ fn conv_paths_match_flex_conv() {
     check_mode(1, 8, 4, 3, 2, 5, true); // pad close to the side
 }
 
-/// `norm_act` (the fused op on tracked tensors) against `InstanceNorm` + Burn's activation:
+/// `norm_act` (the fused op) against `InstanceNorm` + Burn's activation:
 /// values and input gradients, for no activation, ReLU and LeakyReLU 0.2, on planes from 3² to
 /// 96² (small ones share a rayon task).
 #[test]
@@ -159,15 +160,16 @@ fn fused_norm_act_matches_instance_norm() {
         let d = max_rel_diff(g1, g0);
         assert!(d < 1e-6, "slope {slope}: dx differs by {d:e}");
     }
-    // Untracked tensors (inference) take Burn's ops: the same bits.
+    // Untracked tensors (inference) take the fused op too: the same values to rounding.
     let norm = InstanceNormConfig::new(4)
         .with_affine(false)
         .init(&Device::flex());
     let x = Tensor::<4>::random([1, 4, 9, 9], Distribution::Default, &Device::flex());
-    assert!(!takes_fused_op(&norm, &x));
-    let a = norm_act(&norm, x.clone(), 0.0).into_data();
-    let b = relu(norm.forward(x)).into_data();
-    assert_eq!(a, b);
+    assert!(takes_fused_op(&norm, &x));
+    let a = norm_act(&norm, x.clone(), 0.0);
+    let b = relu(norm.forward(x));
+    let d = max_rel_diff(a, b);
+    assert!(d < 1e-5, "untracked: {d:e}");
 }
 
 /// The fused blur-pool (`nets::blur_down` on tracked tensors) against reflect pad + Burn's
@@ -213,22 +215,71 @@ fn fused_blur_down_matches_depthwise_conv() {
     }
 }
 
+/// An inference conv (no autodiff) with a non-zero bias.
+fn inference_conv(ci: usize, co: usize, k: usize, pad: usize, dev: &Device) -> Conv2d {
+    let mut conv: Conv2d = Conv2dConfig::new([ci, co], [k, k])
+        .with_padding(PaddingConfig2d::Explicit(pad, pad, pad, pad))
+        .init(dev);
+    conv.bias = conv.bias.map(|p| p.map(|t| t.add_scalar(0.3)));
+    conv
+}
+
 #[test]
-fn inference_conv_is_flex_conv_exactly() {
-    // Without a weight gradient `conv_forward` is `Conv2d::forward`: bit-identical outputs, so
-    // shipped models clean maps exactly as before.
+fn inference_conv_winograd_matches_flex_conv() {
+    // Without a weight gradient, 3×3 convs run as Winograd F(4×4, 3×3): the same values to
+    // float rounding, at sizes that are and are not multiples of the 4×4 block, with zero
+    // padding 0 and 1, batch 1 and 2.
     let dev = Device::flex();
     dev.seed(5);
-    let conv: Conv2d = Conv2dConfig::new([32, 16], [3, 3])
-        .with_padding(PaddingConfig2d::Explicit(1, 1, 1, 1))
-        .init(&dev);
-    let x = Tensor::<4>::random([1, 32, 20, 20], Distribution::Uniform(-1.0, 1.0), &dev);
-    let a: Vec<f32> = conv_forward(&conv, x.clone())
-        .into_data()
-        .try_into_vec_as()
-        .unwrap();
-    let b: Vec<f32> = conv.forward(x).into_data().try_into_vec_as().unwrap();
-    assert_eq!(a, b);
+    for &(b, ci, co, pad, h, w) in &[
+        (1, 32, 16, 1, 20, 20),
+        (2, 8, 8, 1, 13, 7),
+        (1, 16, 64, 0, 9, 10),
+        (1, 64, 64, 0, 66, 66),
+        (2, 24, 40, 1, 5, 6),
+        (1, 8, 12, 1, 1, 1),
+    ] {
+        let conv = inference_conv(ci, co, 3, pad, &dev);
+        let x = Tensor::<4>::random([b, ci, h, w], Distribution::Uniform(-1.0, 1.0), &dev);
+        let fast = winograd::conv(&conv, &x).expect("a 3x3 inference conv takes Winograd");
+        let d = max_rel_diff(fast.clone(), conv.forward(x.clone()));
+        assert!(d < 2e-5, "{b}x{ci}->{co} pad {pad} at {h}x{w}: {d:e}");
+        // `conv_forward` takes that path, and a second call (with the cached filter transform)
+        // gives the same bits.
+        let via = conv_forward(&conv, x);
+        assert_eq!(max_rel_diff(via, fast), 0.0);
+    }
+}
+
+#[test]
+fn winograd_leaves_other_convs_alone() {
+    let dev = Device::flex();
+    dev.seed(6);
+    let x = Tensor::<4>::random([1, 16, 12, 12], Distribution::Uniform(-1.0, 1.0), &dev);
+    // Other kernels, too few channels, padding beyond 1: Flex's conv, bit-identical.
+    for conv in [
+        inference_conv(16, 16, 7, 3, &dev),
+        inference_conv(16, 4, 3, 1, &dev),
+        inference_conv(16, 16, 3, 2, &dev),
+    ] {
+        assert!(winograd::conv(&conv, &x).is_none());
+        let a: Vec<f32> = conv_forward(&conv, x.clone())
+            .into_data()
+            .try_into_vec_as()
+            .unwrap();
+        let b: Vec<f32> = conv
+            .forward(x.clone())
+            .into_data()
+            .try_into_vec_as()
+            .unwrap();
+        assert_eq!(a, b);
+    }
+    // Tracked inputs (training) keep the convs with a backward.
+    let ad = Device::flex().autodiff();
+    let conv = inference_conv(16, 16, 3, 1, &ad);
+    let x =
+        Tensor::<4>::random([1, 16, 12, 12], Distribution::Uniform(-1.0, 1.0), &ad).require_grad();
+    assert!(winograd::conv(&conv, &x).is_none());
 }
 
 #[test]
