@@ -5,7 +5,7 @@ selection on the last two NCE layers, identity NCE, LSGAN, Adam 2e-4 (0.5, 0.999
 the same per-iteration schedule as gan::Trainer::step, on uniform random inputs.
 
     pip install torch          # plain PyPI wheel (no --index-url is reachable here)
-    python3 scripts/torch_cut_bench.py [--iters 10] [--warmup 3] [--threads 2] configs/gan/cpu-small.json
+    python3 scripts/torch_cut_bench.py [--iters 10] [--warmup 3] [--threads 2] [--infer-only] configs/gan/cpu-small.json
 
 Prints one JSON line per measurement, with the same keys as the Rust bench.
 """
@@ -127,7 +127,7 @@ def patch_nce(q, k, tau):
     return F.cross_entropy(logits, torch.zeros(p, dtype=torch.long))
 
 
-def bench(path, iters=10, warmup=3):
+def bench(path, iters=10, warmup=3, infer_only=False):
     cfg = json.load(open(path))
     m = cfg["model"]
     s, layers, qs = m["size"], cfg["nce_layers"], cfg["qs_layers"]
@@ -163,6 +163,8 @@ def bench(path, iters=10, warmup=3):
         for p in d.parameters():
             p.requires_grad_(True)
 
+    if infer_only:
+        iters = warmup = 0
     for _ in range(warmup):
         step()
     # process_time() is the CPU time of all of the process's threads: on a shared, loaded box it
@@ -172,11 +174,14 @@ def bench(path, iters=10, warmup=3):
         t0, c0 = time.perf_counter(), time.process_time()
         step()
         times.append(time.perf_counter() - t0); cpus.append(time.process_time() - c0)
-    med = statistics.median(times)
-    print(json.dumps({"bench": "train_iter", "impl": "torch", "torch": torch.__version__, "config": path, "size": s,
-                      "threads": torch.get_num_threads(), "median_s": round(med, 4), "min_s": round(min(times), 4),
-                      "max_s": round(max(times), 4), "cpu_median_s": round(statistics.median(cpus), 4), "it_per_s": round(1 / med, 3),
-                      "g_params": sum(p.numel() for p in g.parameters()), "d_params": sum(p.numel() for p in d.parameters())}))
+    if times:
+        med = statistics.median(times)
+        print(json.dumps({"bench": "train_iter", "impl": "torch", "torch": torch.__version__, "config": path,
+                          "size": s, "threads": torch.get_num_threads(), "median_s": round(med, 4),
+                          "min_s": round(min(times), 4), "max_s": round(max(times), 4),
+                          "cpu_median_s": round(statistics.median(cpus), 4), "it_per_s": round(1 / med, 3),
+                          "g_params": sum(p.numel() for p in g.parameters()),
+                          "d_params": sum(p.numel() for p in d.parameters())}))
     with torch.no_grad():
         for side in sorted({256, s}, reverse=True):
             x = torch.rand(1, m["input_nc"], side, side) * 2 - 1
@@ -193,11 +198,13 @@ def bench(path, iters=10, warmup=3):
 
 
 if __name__ == "__main__":
-    # Same flags as the Rust bench: [--iters N] [--warmup W] [--threads T] CONFIG.json...
-    args, opts = [], {"--iters": 10, "--warmup": 3, "--threads": 2}
+    # Same flags as the Rust bench: [--iters N] [--warmup W] [--threads T] [--infer-only] CONFIG.json...
+    args, opts, infer_only = [], {"--iters": 10, "--warmup": 3, "--threads": 2}, False
     it = iter(sys.argv[1:])
     for a in it:
-        if a in opts:
+        if a == "--infer-only":
+            infer_only = True
+        elif a in opts:
             opts[a] = int(next(it))
         else:
             args.append(a)
@@ -205,4 +212,4 @@ if __name__ == "__main__":
     # 2 = the Rust bench's rayon pool on the 2-core box; RAYON_NUM_THREADS=1 there is --threads 1.
     torch.set_num_threads(opts["--threads"])
     for p in args or ["configs/gan/cpu-small.json"]:
-        bench(p, iters=opts["--iters"], warmup=opts["--warmup"])
+        bench(p, iters=opts["--iters"], warmup=opts["--warmup"], infer_only=infer_only)

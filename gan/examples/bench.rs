@@ -1,8 +1,9 @@
 //! Speed benchmark (not a test): CUT training iterations/s for presets and generator inference.
 //!
 //! `cargo run --release -p gan --example bench -- [--iters N] [--warmup W] [--train-only | --infer-only] CONFIG.json...`
-//! Inference is timed twice in one run, with the Winograd 3×3 convs (`gan::winograd`) and
-//! with Flex's conv, and the largest output difference between the two is printed.
+//! Inference is timed twice in one run, alternating: with the inference fast paths (Winograd
+//! and direct convs, one-pass upsampling and norms) and with Burn's ops alone
+//! (`gan::fused::set_inference_fast_paths`); the largest output difference is printed.
 //! Inputs are uniform random maps in [-1, 1], as `scripts/torch_cut_bench.py` and
 //! torch_cpu_bench.md use, so no data loading is timed. Prints one JSON line per measurement.
 use std::path::PathBuf;
@@ -114,8 +115,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                 Distribution::Uniform(-1.0, 1.0),
                 &d,
             );
-            let run = |winograd: bool| {
-                gan::winograd::set_enabled(winograd);
+            let run = |fast: bool| {
+                gan::fused::set_inference_fast_paths(fast);
                 let mut out = Vec::new();
                 let t = timed(|| {
                     out = g
@@ -142,12 +143,12 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                     t[i].1.push(cpu);
                 }
             }
-            gan::winograd::set_enabled(true);
+            gan::fused::set_inference_fast_paths(true);
             let [(w_on, c_on), (w_off, c_off)] = t;
             let (w_on, c_on, w_off, c_off) =
                 (median(w_on), median(c_on), median(w_off), median(c_off));
             println!(
-                "{{\"bench\":\"g_inference\",\"config\":\"{}\",\"side\":{side},\"threads\":{threads},\"median_s\":{w_on:.4},\"cpu_median_s\":{c_on:.4},\"flex_conv_median_s\":{w_off:.4},\"flex_conv_cpu_median_s\":{c_off:.4},\"cpu_ratio\":{:.3},\"max_abs_diff\":{diff:.2e}}}",
+                "{{\"bench\":\"g_inference\",\"config\":\"{}\",\"side\":{side},\"threads\":{threads},\"median_s\":{w_on:.4},\"cpu_median_s\":{c_on:.4},\"burn_ops_median_s\":{w_off:.4},\"burn_ops_cpu_median_s\":{c_off:.4},\"cpu_ratio\":{:.3},\"max_abs_diff\":{diff:.2e}}}",
                 path.display(),
                 c_off / c_on
             );

@@ -23,13 +23,16 @@ use burn::backend::autodiff::checkpoint::strategy::CheckpointStrategy;
 use burn::backend::autodiff::grads::Gradients;
 use burn::backend::autodiff::ops::{Backward, Ops, OpsKind};
 use burn::backend::flex::FlexTensor;
+use burn::backend::ops::ModuleOps;
 use burn::backend::tensor::FloatTensor;
 use burn::backend::{Backend, Dispatch, DispatchDevice, Flex, backend_extension};
 use burn::nn::InstanceNorm;
 use burn::tensor::activation::relu;
+use burn::tensor::ops::{InterpolateMode, InterpolateOptions};
 use burn::tensor::{DType, Shape, Tensor, TensorData};
 use rayon::prelude::*;
 use std::sync::OnceLock;
+use std::sync::atomic::{AtomicU8, Ordering};
 
 #[backend_extension(Flex, Autodiff)]
 pub trait NormActBackend: Backend {
@@ -41,13 +44,16 @@ pub trait NormActBackend: Backend {
     fn blur_down(x: FloatTensor<Self>) -> FloatTensor<Self>;
     /// `act(x)` elementwise, `act` as in [`NormActBackend::norm_act`].
     fn leaky_relu(x: FloatTensor<Self>, slope: f32) -> FloatTensor<Self>;
+    /// CUT's antialiased ×2 upsampling of a `[B, C, H, W]` tensor: bilinear with half-pixel
+    /// centres and edge clamping (`nets::blur_up`).
+    fn upsample2x(x: FloatTensor<Self>) -> FloatTensor<Self>;
 }
 
 /// `act(x)` (`slope` 0: ReLU, else LeakyReLU): the fused op on f32 tensors on Flex
 /// (branch-free and on rayon; Burn's is a compare, a multiply and a masked select, each a pass
 /// forward and backward), Burn's activation otherwise.
 pub fn leaky_relu<const D: usize>(x: Tensor<D>, slope: f32) -> Tensor<D> {
-    if on_flex_f32(&x) && !unfused("act") {
+    if on_flex_f32(&x) && (x.is_tracked() || inference_fast("act")) && !unfused("act") {
         return Tensor::from_dispatch(<Dispatch as NormActBackend>::leaky_relu(
             x.into_dispatch(),
             slope,
@@ -71,11 +77,26 @@ fn burn_act<const D: usize>(x: Tensor<D>, slope: f32) -> Tensor<D> {
 /// least 2×2; `None` otherwise.
 pub fn blur_down(x: &Tensor<4>) -> Option<Tensor<4>> {
     let [_, _, h, w] = x.dims();
-    if !(on_flex_f32(x) && h >= 2 && w >= 2) || unfused("blur") {
+    let untracked_off = !x.is_tracked() && !inference_fast("blur");
+    if !(on_flex_f32(x) && h >= 2 && w >= 2) || untracked_off || unfused("blur") {
         return None;
     }
     Some(Tensor::from_dispatch(
         <Dispatch as NormActBackend>::blur_down(x.clone().into_dispatch()),
+    ))
+}
+
+/// [`crate::nets::blur_up`] as one pass per plane on an untracked f32 tensor on Flex; `None`
+/// otherwise (training keeps Burn's interpolate and its backward).
+///
+/// Why: Flex's bilinear interpolate took 100 and 190 ms of the ngf-64 generator's 256² pass
+/// on one thread, two tenths of it.
+pub fn upsample2x(x: &Tensor<4>) -> Option<Tensor<4>> {
+    if !on_flex_f32(x) || x.is_tracked() || !inference_fast("up") {
+        return None;
+    }
+    Some(Tensor::from_dispatch(
+        <Dispatch as NormActBackend>::upsample2x(x.clone().into_dispatch()),
     ))
 }
 
@@ -95,12 +116,13 @@ pub fn norm_act<const D: usize>(norm: &InstanceNorm, x: Tensor<D>, slope: f32) -
 
 /// Whether [`norm_act`] runs the fused op on `x`: an f32 tensor on Flex, no affine.
 pub fn takes_fused_op<const D: usize>(norm: &InstanceNorm, x: &Tensor<D>) -> bool {
-    !norm.affine && on_flex_f32(x) && !unfused("norm")
+    let untracked_off = !x.is_tracked() && !inference_fast("norm");
+    !norm.affine && on_flex_f32(x) && !untracked_off && !unfused("norm")
 }
 
 impl NormActBackend for Flex {
     fn norm_act(x: FlexTensor, eps: f32, slope: f32) -> FlexTensor {
-        forward(&x, eps, slope).0
+        forward_output(&x, eps, slope)
     }
 
     fn blur_down(x: FlexTensor) -> FlexTensor {
@@ -110,6 +132,56 @@ impl NormActBackend for Flex {
     fn leaky_relu(x: FlexTensor, slope: f32) -> FlexTensor {
         map_elems(&x, |v| act(v, slope))
     }
+
+    fn upsample2x(x: FlexTensor) -> FlexTensor {
+        upsample_forward(&x)
+    }
+}
+
+/// Source index and weight of the two taps of output `i` of a ×2 half-pixel bilinear upsampling
+/// of `len` values: source position `i/2 − 1/4`, so 3/4 of `i/2` and 1/4 of its neighbour on
+/// the side of `i`'s parity, clamped at the ends (where both taps are the edge value).
+#[inline(always)]
+fn up_taps(i: usize, len: usize) -> (usize, usize) {
+    let j = i / 2;
+    let n = if i.is_multiple_of(2) {
+        j.saturating_sub(1)
+    } else {
+        (j + 1).min(len - 1)
+    };
+    (j, n)
+}
+
+/// [`NormActBackend::upsample2x`] on Flex: rows, then columns, one task per plane.
+fn upsample_forward(x: &FlexTensor) -> FlexTensor {
+    let shape = x.layout().shape();
+    let (b, c, h, w) = (shape[0], shape[1], shape[2], shape[3]);
+    let x = contiguous(x);
+    let xs = values(&x);
+    let (ho, wo) = (2 * h, 2 * w);
+    let mut y = zeroed(b * c * ho * wo);
+    if h == 0 || w == 0 {
+        return tensor(y, vec![b, c, ho, wo]);
+    }
+    y.par_chunks_mut(ho * wo)
+        .zip(xs.par_chunks(h * w))
+        .for_each_init(
+            || vec![0f32; w],
+            |row, (out, plane)| {
+                for (oy, dst) in out.chunks_exact_mut(wo).enumerate() {
+                    let (j, n) = up_taps(oy, h);
+                    let (a, bn) = (&plane[j * w..][..w], &plane[n * w..][..w]);
+                    for ((r, &a), &bn) in row.iter_mut().zip(a).zip(bn) {
+                        *r = 0.75 * a + 0.25 * bn;
+                    }
+                    for (ox, d) in dst.iter_mut().enumerate() {
+                        let (j, n) = up_taps(ox, w);
+                        *d = 0.75 * row[j] + 0.25 * row[n];
+                    }
+                }
+            },
+        );
+    tensor(y, vec![b, c, ho, wo])
 }
 
 /// `f` of every value of `x`, on rayon in fixed chunks.
@@ -303,7 +375,7 @@ impl<C: CheckpointStrategy> NormActBackend for Autodiff<Flex, C> {
                     y,
                 )
             }
-            OpsKind::UnTracked(prep) => prep.finish(forward(x.primitive(), eps, slope).0),
+            OpsKind::UnTracked(prep) => prep.finish(forward_output(x.primitive(), eps, slope)),
         }
     }
 
@@ -313,6 +385,19 @@ impl<C: CheckpointStrategy> NormActBackend for Autodiff<Flex, C> {
             OpsKind::Tracked(prep) => prep.finish((contiguous(x.primitive()), slope), y),
             OpsKind::UnTracked(prep) => prep.finish(y),
         }
+    }
+
+    fn upsample2x(x: FloatTensor<Self>) -> FloatTensor<Self> {
+        // Reached untracked (see `upsample2x`); a tracked input takes Burn's interpolate, whose
+        // backward Autodiff records.
+        if !x.is_tracked() {
+            return FloatTensor::<Self>::new(upsample_forward(x.primitive()));
+        }
+        let shape = x.primitive().layout().shape();
+        let size = [2 * shape[2], 2 * shape[3]];
+        let mut options = InterpolateOptions::new(InterpolateMode::Bilinear);
+        options.align_corners = false;
+        <Self as ModuleOps<Self>>::interpolate(x, size, options)
     }
 
     fn blur_down(x: FloatTensor<Self>) -> FloatTensor<Self> {
@@ -325,9 +410,10 @@ impl<C: CheckpointStrategy> NormActBackend for Autodiff<Flex, C> {
     }
 }
 
-/// Whether the fused op `what` (`norm`, `conv`, `blur`, `act`) is switched off by the benchmark
-/// override `GANSLAM_UNFUSED` (a comma-separated list of those names, or `all`), which compares
-/// the fused and composed paths in one binary. Read once per process.
+/// Whether the fused op `what` (`norm`, `conv`, `blur`, `act`; at inference also `winograd`,
+/// `direct`, `up`, or `infer` for all of those) is switched off by the benchmark override
+/// `GANSLAM_UNFUSED` (a comma-separated list of those names, or `all`), which compares the
+/// fused and composed paths in one binary. Read once per process.
 pub(crate) fn unfused(what: &str) -> bool {
     static OFF: OnceLock<Vec<String>> = OnceLock::new();
     let off = OFF.get_or_init(|| {
@@ -336,6 +422,31 @@ pub(crate) fn unfused(what: &str) -> bool {
             .unwrap_or_default()
     });
     off.iter().any(|o| o == "all" || o == what)
+}
+
+/// 0: not yet decided (read `GANSLAM_UNFUSED`), 1: on, 2: off.
+static INFERENCE_FAST: AtomicU8 = AtomicU8::new(0);
+
+/// Whether the inference fast path `what` runs on untracked tensors: the Winograd and direct
+/// convs (`winograd`, `direct`), the upsampling (`up`), and the fused norm, blur and activation
+/// (`norm`, `blur`, `act`). On unless `GANSLAM_UNFUSED` names `what`, `infer` or `all`, or
+/// [`set_inference_fast_paths`] switched them all off.
+pub(crate) fn inference_fast(what: &str) -> bool {
+    let on = match INFERENCE_FAST.load(Ordering::Relaxed) {
+        0 => {
+            let on = !unfused("infer");
+            INFERENCE_FAST.store(if on { 1 } else { 2 }, Ordering::Relaxed);
+            on
+        }
+        s => s == 1,
+    };
+    on && !unfused(what)
+}
+
+/// Switch every inference fast path on or off for the whole process, so a benchmark compares
+/// them with Burn's ops in one run. Off, a generator's untracked pass is Burn's ops only.
+pub fn set_inference_fast_paths(on: bool) {
+    INFERENCE_FAST.store(if on { 1 } else { 2 }, Ordering::Relaxed);
 }
 
 /// Whether `x` is an f32 tensor on Flex (with or without autodiff): what the fused ops run on.
@@ -455,6 +566,29 @@ fn forward(x: &FlexTensor, eps: f32, slope: f32) -> (FlexTensor, FlexTensor, Vec
         return (xhat.clone(), xhat, inv_std);
     }
     (map_elems(&xhat, |v| act(v, slope)), xhat, inv_std)
+}
+
+/// The output of [`forward`] alone, in one buffer (no normalised copy kept for a backward):
+/// statistics, then `act((v − mean)·s)` in the same pass.
+fn forward_output(x: &FlexTensor, eps: f32, slope: f32) -> FlexTensor {
+    let shape = x.layout().shape().clone();
+    let x = contiguous(x);
+    let (bc, n) = planes(&x);
+    let xs = values(&x);
+    let mut y = zeroed(bc * n);
+    y.par_chunks_mut(n.max(1))
+        .zip(xs.par_chunks(n.max(1)))
+        .with_min_len(min_planes(n))
+        .for_each(|(out, x)| {
+            let len = x.len() as f32;
+            let mean = lane_sum2(x, x, |v, _| v) / len;
+            let var = lane_sum2(x, x, |v, _| (v - mean) * (v - mean)) / len;
+            let s = 1.0 / (var + eps).sqrt();
+            for (o, &v) in out.iter_mut().zip(x) {
+                *o = act((v - mean) * s, slope);
+            }
+        });
+    tensor(y, shape)
 }
 
 /// The input gradient: with `g' = g · act'(x̂)`, `dx = s · (g' − mean(g') − x̂ · mean(g' · x̂))`

@@ -19,6 +19,7 @@ use burn::backend::autodiff::ops::{Backward, Ops, OpsKind};
 use burn::backend::flex::FlexTensor;
 use burn::backend::tensor::FloatTensor;
 use burn::backend::{Backend, Dispatch, Flex, backend_extension};
+use burn::nn::conv::Conv2d;
 use burn::tensor::Tensor;
 use rayon::prelude::*;
 use std::sync::Arc;
@@ -39,13 +40,17 @@ pub trait ConvRowsBackend: Backend {
         im2col: bool,
     ) -> FloatTensor<Self>;
 
-    /// A stride-1 3×3 conv with zero padding `pad` (≤ 1) as Winograd F(4×4, 3×3), for
-    /// untracked tensors ([`crate::winograd`]); a tracked call takes the row split instead.
-    fn conv3x3_winograd(
+    /// An inference conv padded by `pad` (reflected when `reflect`): Winograd F(4×4, 3×3) when
+    /// `winograd` (3×3, zero padding ≤ 1: [`crate::winograd`]), the direct sum of shifted rows
+    /// otherwise ([`crate::direct_conv`]). For untracked tensors; a tracked call takes the row
+    /// split instead, which has a backward.
+    fn conv_inference(
         x: FloatTensor<Self>,
         weight: FloatTensor<Self>,
         bias: FloatTensor<Self>,
         pad: usize,
+        reflect: bool,
+        winograd: bool,
     ) -> FloatTensor<Self>;
 }
 
@@ -106,6 +111,52 @@ fn call(
             pad,
             reflect,
             im2col,
+        ),
+    ))
+}
+
+/// [`ConvRowsBackend::conv_inference`] on Flex tensors.
+fn inference_forward(
+    x: &FlexTensor,
+    weight: &FlexTensor,
+    bias: &FlexTensor,
+    pad: usize,
+    reflect: bool,
+    winograd: bool,
+) -> FlexTensor {
+    if winograd {
+        crate::winograd::forward(x, weight, bias, pad)
+    } else {
+        crate::direct_conv::forward(x, weight, bias, pad, reflect)
+    }
+}
+
+/// The conv of `c` on `x` through [`ConvRowsBackend::conv_inference`], when `x`, the weight and
+/// the bias are untracked f32 tensors on Flex; `None` otherwise. The caller has checked that
+/// the shapes suit the chosen kernel.
+pub(crate) fn inference_conv(
+    c: &Conv2d,
+    x: &Tensor<4>,
+    pad: usize,
+    reflect: bool,
+    winograd: bool,
+) -> Option<Tensor<4>> {
+    let w = c.weight.val();
+    let bias = c.bias.as_ref().map(|b| b.val());
+    let tracked = x.is_tracked() || w.is_tracked() || bias.as_ref().is_some_and(|b| b.is_tracked());
+    if tracked || !on_flex_f32(x) || !on_flex_f32(&w) {
+        return None;
+    }
+    let co = w.dims()[0];
+    let bias = bias.unwrap_or_else(|| Tensor::zeros([co], &w.device()));
+    Some(Tensor::from_dispatch(
+        <Dispatch as ConvRowsBackend>::conv_inference(
+            x.clone().into_dispatch(),
+            w.into_dispatch(),
+            bias.into_dispatch(),
+            pad,
+            reflect,
+            winograd,
         ),
     ))
 }
@@ -209,39 +260,71 @@ struct Saved {
 /// row and column strides (so a transpose costs nothing), written straight into a new buffer:
 /// Flex's matmul zero-fills its output and then copies it into an aligned allocation, which
 /// cost as much as a tenth of a training iteration.
-#[allow(clippy::too_many_arguments)]
 fn matmul(
     (m, n, k): (usize, usize, usize),
     a: &[f32],
-    (a_rs, a_cs): (usize, usize),
+    a_strides: (usize, usize),
     b: &[f32],
-    (b_rs, b_cs): (usize, usize),
+    b_strides: (usize, usize),
 ) -> Vec<f32> {
     if m == 0 || n == 0 || k == 0 {
         return zeroed(m * n);
     }
     let mut out: Vec<f32> = Vec::with_capacity(m * n);
-    let last = |rs: usize, cs: usize, rows: usize, cols: usize| (rows - 1) * rs + (cols - 1) * cs;
-    // The reads gemm makes stay inside the slices.
-    assert!(last(a_rs, a_cs, m, k) < a.len() && last(b_rs, b_cs, k, n) < b.len());
     // Flex's threshold for a parallel gemm.
     let parallelism = if m * n * k >= 256 * 1024 {
         gemm::Parallelism::Rayon(0)
     } else {
         gemm::Parallelism::None
     };
-    // SAFETY: `out` has capacity for `m·n` values, written at `i·n + j`; `a` is read at
-    // `i·a_rs + l·a_cs` and `b` at `l·b_rs + j·b_cs` for `i < m`, `l < k`, `j < n`, in bounds by
-    // the assert; the slices do not overlap `out`. With `read_dst` false and `k > 0` gemm writes
-    // every output value and reads none, so after it all `m·n` values are initialised.
+    // SAFETY: `out` has capacity for `m·n` values, written at `i·n + j` for `i < m`, `j < n`,
+    // and overlaps neither input. With `k > 0` gemm writes every output value and reads none,
+    // so after it all `m·n` values are initialised.
+    unsafe {
+        gemm_raw(
+            (m, n, k),
+            out.as_mut_ptr(),
+            n,
+            (a, a_strides),
+            (b, b_strides),
+            parallelism,
+        );
+        out.set_len(m * n);
+    }
+    out
+}
+
+/// `dst = a · b` with gemm (`dst` overwritten, not read): `dst` row-major with row stride
+/// `dst_rs`, `a` (`[m, k]`) and `b` (`[k, n]`) each with their (row, column) strides. Panics
+/// if `k` is 0 or the strides reach outside `a` or `b`.
+///
+/// # Safety
+/// `dst` must be valid for writes at `i·dst_rs + j` for every `i < m`, `j < n`, and must not
+/// overlap `a` or `b`.
+pub(crate) unsafe fn gemm_raw(
+    (m, n, k): (usize, usize, usize),
+    dst: *mut f32,
+    dst_rs: usize,
+    (a, (a_rs, a_cs)): (&[f32], (usize, usize)),
+    (b, (b_rs, b_cs)): (&[f32], (usize, usize)),
+    parallelism: gemm::Parallelism,
+) {
+    if m == 0 || n == 0 {
+        return;
+    }
+    let last = |rs: usize, cs: usize, rows: usize, cols: usize| (rows - 1) * rs + (cols - 1) * cs;
+    // The reads gemm makes stay inside the slices.
+    assert!(k > 0 && last(a_rs, a_cs, m, k) < a.len() && last(b_rs, b_cs, k, n) < b.len());
+    // SAFETY: `a` is read at `i·a_rs + l·a_cs` and `b` at `l·b_rs + j·b_cs` for `i < m`,
+    // `l < k`, `j < n`, in bounds by the assert; `dst` is the caller's promise.
     unsafe {
         gemm::gemm(
             m,
             n,
             k,
-            out.as_mut_ptr(),
+            dst,
             1,
-            n as isize,
+            dst_rs as isize,
             false,
             a.as_ptr(),
             a_cs as isize,
@@ -256,9 +339,7 @@ fn matmul(
             false,
             parallelism,
         );
-        out.set_len(m * n);
     }
-    out
 }
 
 /// `[Ci·k, B·Hp·Wo]`: row `ci·k + kx`, column `b·Hp·Wo + r·Wo + c` holds the padded input at
@@ -497,13 +578,15 @@ impl ConvRowsBackend for Flex {
         forward(&x, &weight, &bias, pad, reflect, im2col).0
     }
 
-    fn conv3x3_winograd(
+    fn conv_inference(
         x: FlexTensor,
         weight: FlexTensor,
         bias: FlexTensor,
         pad: usize,
+        reflect: bool,
+        winograd: bool,
     ) -> FlexTensor {
-        crate::winograd::forward(&x, &weight, &bias, pad)
+        inference_forward(&x, &weight, &bias, pad, reflect, winograd)
     }
 }
 
@@ -579,28 +662,19 @@ impl<C: CheckpointStrategy> ConvRowsBackend for Autodiff<Flex, C> {
             OpsKind::UnTracked(prep) => prep.finish(y),
         }
     }
-    fn conv3x3_winograd(
+
+    fn conv_inference(
         x: FloatTensor<Self>,
         weight: FloatTensor<Self>,
         bias: FloatTensor<Self>,
         pad: usize,
+        reflect: bool,
+        winograd: bool,
     ) -> FloatTensor<Self> {
-        let prep = ConvRowsGrad
-            .prepare::<C>([x.node(), weight.node(), bias.node()])
-            .compute_bound()
-            .stateful();
-        match prep {
-            OpsKind::Tracked(prep) => {
-                let (x, w, b) = (x.primitive(), weight.primitive(), bias.primitive());
-                let (y, saved) = forward(x, w, b, pad, false, false);
-                prep.finish(saved, y)
-            }
-            OpsKind::UnTracked(prep) => prep.finish(crate::winograd::forward(
-                x.primitive(),
-                weight.primitive(),
-                bias.primitive(),
-                pad,
-            )),
+        if x.is_tracked() || weight.is_tracked() || bias.is_tracked() {
+            return Self::conv_rows(x, weight, bias, pad, reflect, false);
         }
+        let (x, w, b) = (x.primitive(), weight.primitive(), bias.primitive());
+        FloatTensor::<Self>::new(inference_forward(x, w, b, pad, reflect, winograd))
     }
 }

@@ -11,6 +11,7 @@ pub mod bootstrap;
 pub mod clean;
 pub mod config;
 pub mod data;
+pub mod direct_conv;
 pub mod fid;
 pub mod fused;
 pub mod fused_conv;

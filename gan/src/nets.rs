@@ -10,7 +10,7 @@ use burn::tensor::{Device, Tensor, TensorData};
 
 use crate::config::{InitType, ModelConfig};
 use crate::fused::{self, norm_act};
-use crate::{fused_conv, winograd};
+use crate::{direct_conv, fused_conv, winograd};
 
 /// Number of modules in CUT's `ResnetGenerator` sequential for `n_blocks` residual blocks.
 pub fn generator_len(n_blocks: usize) -> usize {
@@ -177,6 +177,9 @@ pub fn conv_reflect(c: &Conv2d, x: Tensor<4>, p: usize) -> Tensor<4> {
             return y;
         }
     }
+    if let Some(y) = direct_conv::conv_reflect(c, &x, p) {
+        return y;
+    }
     conv_forward(c, reflect(x, p))
 }
 
@@ -211,7 +214,7 @@ pub fn conv_forward(c: &Conv2d, x: Tensor<4>) -> Tensor<4> {
     let [co, ci, k, _] = w.dims();
     let b = x.dims()[0];
     let Some(pad) = trainable_pad(c) else {
-        if let Some(y) = winograd::conv(c, &x) {
+        if let Some(y) = winograd::conv(c, &x).or_else(|| direct_conv::conv(c, &x)) {
             return y;
         }
         return c.forward(x);
@@ -300,6 +303,10 @@ pub fn blur_down(x: Tensor<4>) -> Tensor<4> {
 /// CUT `Upsample(filt_size=4, repl)`: exactly bilinear ×2 with half-pixel centres and edge
 /// clamping (`cut_qsattn.md` Appendix B), so it is computed as that interpolation.
 pub fn blur_up(x: Tensor<4>) -> Tensor<4> {
+    // Inference on Flex: one pass per plane.
+    if let Some(y) = fused::upsample2x(&x) {
+        return y;
+    }
     let [_, _, h, w] = x.dims();
     let mut o = InterpolateOptions::new(InterpolateMode::Bilinear);
     o.align_corners = false;

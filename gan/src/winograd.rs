@@ -13,42 +13,18 @@
 //! split of [`crate::fused_conv`], whose backward this does not have. Float rounding differs
 //! from a direct conv (the transforms scale values by up to 8 and back), about 1e-6 of the
 //! output's magnitude per layer here (tests in `tests/fast_paths.rs`); outputs of the cleaner
-//! are rounded to three classes afterwards. `GANSLAM_UNFUSED=winograd` (or [`set_enabled`])
-//! switches it off.
-use burn::backend::Dispatch;
+//! are rounded to three classes afterwards. `GANSLAM_UNFUSED=winograd` (or `infer`, or
+//! [`crate::fused::set_inference_fast_paths`]) switches it off.
 use burn::backend::flex::FlexTensor;
 use burn::nn::PaddingConfig2d;
 use burn::nn::conv::Conv2d;
 use burn::tensor::Tensor;
 use rayon::prelude::*;
 use std::collections::VecDeque;
-use std::sync::atomic::{AtomicU8, Ordering};
 use std::sync::{Arc, Mutex};
 
-use crate::fused::{contiguous, on_flex_f32, tensor, unfused, values, zeroed};
-use crate::fused_conv::ConvRowsBackend;
-
-/// 0: not yet decided (read `GANSLAM_UNFUSED`), 1: on, 2: off.
-static STATE: AtomicU8 = AtomicU8::new(0);
-
-/// Whether inference convs take Winograd: on unless `GANSLAM_UNFUSED` names `winograd` (or
-/// `all`), or [`set_enabled`] said otherwise.
-pub fn enabled() -> bool {
-    match STATE.load(Ordering::Relaxed) {
-        0 => {
-            let on = !unfused("winograd");
-            STATE.store(if on { 1 } else { 2 }, Ordering::Relaxed);
-            on
-        }
-        s => s == 1,
-    }
-}
-
-/// Switch the Winograd path on or off for the whole process (benchmarks compare both in one
-/// run).
-pub fn set_enabled(on: bool) {
-    STATE.store(if on { 1 } else { 2 }, Ordering::Relaxed);
-}
+use crate::fused::{contiguous, inference_fast, tensor, values, zeroed};
+use crate::fused_conv::{gemm_raw, inference_conv};
 
 /// Positions of the 6×6 transformed tile.
 const XI: usize = 36;
@@ -57,32 +33,20 @@ const XI: usize = 36;
 /// 3×3 conv with symmetric zero padding ≤ 1 on untracked f32 Flex tensors, and at least
 /// [`MIN_CHANNELS`] input and output channels. `None` otherwise (the caller runs the conv).
 pub fn conv(c: &Conv2d, x: &Tensor<4>) -> Option<Tensor<4>> {
-    let w = c.weight.val();
     let pad = match c.padding {
         PaddingConfig2d::Valid => 0,
         PaddingConfig2d::Explicit(t, l, b, r) if t == l && t == b && t == r && t <= 1 => t,
         _ => return None,
     };
     let plain = c.groups == 1 && c.stride == [1, 1] && c.dilation == [1, 1];
-    let [co, ci, kh, kw] = w.dims();
+    let [co, ci, kh, kw] = c.weight.dims();
     let [_, xc, h, wd] = x.dims();
-    let bias = c.bias.as_ref().map(|b| b.val());
     let fits = plain && kh == 3 && kw == 3 && ci == xc && h + 2 * pad >= 3 && wd + 2 * pad >= 3;
     let small = ci < MIN_CHANNELS || co < MIN_CHANNELS;
-    let untracked =
-        !x.is_tracked() && !w.is_tracked() && !bias.as_ref().is_some_and(|b| b.is_tracked());
-    if !fits || small || !untracked || !on_flex_f32(x) || !on_flex_f32(&w) || !enabled() {
+    if !fits || small || !inference_fast("winograd") {
         return None;
     }
-    let bias = bias.unwrap_or_else(|| Tensor::zeros([co], &w.device()));
-    Some(Tensor::from_dispatch(
-        <Dispatch as ConvRowsBackend>::conv3x3_winograd(
-            x.clone().into_dispatch(),
-            w.into_dispatch(),
-            bias.into_dispatch(),
-            pad,
-        ),
-    ))
+    inference_conv(c, x, pad, false, true)
 }
 
 /// Fewest input or output channels for which the transforms pay for themselves (below it the
@@ -488,11 +452,10 @@ fn g_col(k: [f32; 3]) -> [f32; 6] {
 
 /// `dst (m × n, row stride dst_rs) = A (m × k, strides a_rs, a_cs) · B (k × n, row stride
 /// b_rs, unit column stride)`, on the calling thread (tasks run in parallel).
-#[allow(clippy::too_many_arguments)]
 fn matmul(
     (m, n, k): (usize, usize, usize),
     a: &[f32],
-    (a_rs, a_cs): (usize, usize),
+    a_strides: (usize, usize),
     b: &[f32],
     b_rs: usize,
     dst: &mut [f32],
@@ -501,32 +464,16 @@ fn matmul(
     if m == 0 || n == 0 {
         return;
     }
-    // gemm's reads and writes stay inside the slices.
-    assert!(k > 0 && n <= dst_rs && (m - 1) * dst_rs + n <= dst.len());
-    assert!((m - 1) * a_rs + (k - 1) * a_cs < a.len() && (k - 1) * b_rs + n <= b.len());
-    // SAFETY: `dst` is written at `i·dst_rs + j`, `a` read at `i·a_rs + l·a_cs` and `b` at
-    // `l·b_rs + j` for `i < m`, `l < k`, `j < n`, all in bounds by the asserts; `dst` is a
-    // unique borrow, so it overlaps neither input. With `read_dst` false gemm overwrites.
+    assert!(n <= dst_rs && (m - 1) * dst_rs + n <= dst.len());
+    // SAFETY: `dst` is written at `i·dst_rs + j` for `i < m`, `j < n`, in bounds by the assert,
+    // and is a unique borrow, so it overlaps neither input.
     unsafe {
-        gemm::gemm(
-            m,
-            n,
-            k,
+        gemm_raw(
+            (m, n, k),
             dst.as_mut_ptr(),
-            1,
-            dst_rs as isize,
-            false,
-            a.as_ptr(),
-            a_cs as isize,
-            a_rs as isize,
-            b.as_ptr(),
-            1,
-            b_rs as isize,
-            0.0,
-            1.0,
-            false,
-            false,
-            false,
+            dst_rs,
+            (a, a_strides),
+            (b, (b_rs, 1)),
             gemm::Parallelism::None,
         );
     }

@@ -5,11 +5,13 @@ use burn::nn::InstanceNormConfig;
 use burn::nn::PaddingConfig2d;
 use burn::nn::conv::{Conv2d, Conv2dConfig};
 use burn::tensor::activation::{leaky_relu, relu};
+use burn::tensor::module::interpolate;
+use burn::tensor::ops::{InterpolateMode, InterpolateOptions};
 use burn::tensor::{Device, Distribution, Tensor};
 use gan::fused::{norm_act, takes_fused_op};
 use gan::nce::{qs_attention, qs_select};
 use gan::nets::{conv_forward, conv_reflect, reflect as reflect_pad};
-use gan::winograd;
+use gan::{direct_conv, winograd};
 
 fn max_rel_diff(a: Tensor<4>, b: Tensor<4>) -> f32 {
     let a: Vec<f32> = a.into_data().try_into_vec_as::<f32>().unwrap();
@@ -255,31 +257,105 @@ fn inference_conv_winograd_matches_flex_conv() {
 fn winograd_leaves_other_convs_alone() {
     let dev = Device::flex();
     dev.seed(6);
-    let x = Tensor::<4>::random([1, 16, 12, 12], Distribution::Uniform(-1.0, 1.0), &dev);
-    // Other kernels, too few channels, padding beyond 1: Flex's conv, bit-identical.
+    let x = Tensor::<4>::random([1, 32, 12, 12], Distribution::Uniform(-1.0, 1.0), &dev);
+    // Other kernels, too few channels, padding beyond 1.
     for conv in [
-        inference_conv(16, 16, 7, 3, &dev),
-        inference_conv(16, 4, 3, 1, &dev),
-        inference_conv(16, 16, 3, 2, &dev),
+        inference_conv(32, 16, 7, 3, &dev),
+        inference_conv(32, 4, 3, 1, &dev),
+        inference_conv(32, 16, 3, 2, &dev),
     ] {
         assert!(winograd::conv(&conv, &x).is_none());
-        let a: Vec<f32> = conv_forward(&conv, x.clone())
-            .into_data()
-            .try_into_vec_as()
-            .unwrap();
-        let b: Vec<f32> = conv
-            .forward(x.clone())
-            .into_data()
-            .try_into_vec_as()
-            .unwrap();
-        assert_eq!(a, b);
     }
+    // A conv neither inference path takes (7×7, 512 filters) is Flex's conv, bit-identical.
+    let conv = inference_conv(32, 16, 7, 3, &dev);
+    assert!(direct_conv::conv(&conv, &x).is_none());
+    let a: Vec<f32> = conv_forward(&conv, x.clone())
+        .into_data()
+        .try_into_vec_as()
+        .unwrap();
+    let b: Vec<f32> = conv
+        .forward(x.clone())
+        .into_data()
+        .try_into_vec_as()
+        .unwrap();
+    assert_eq!(a, b);
     // Tracked inputs (training) keep the convs with a backward.
     let ad = Device::flex().autodiff();
     let conv = inference_conv(16, 16, 3, 1, &ad);
     let x =
         Tensor::<4>::random([1, 16, 12, 12], Distribution::Uniform(-1.0, 1.0), &ad).require_grad();
     assert!(winograd::conv(&conv, &x).is_none());
+    let conv = inference_conv(16, 1, 7, 0, &ad);
+    assert!(direct_conv::conv(&conv, &x).is_none());
+    assert!(direct_conv::conv_reflect(&conv, &x, 3).is_none());
+}
+
+#[test]
+fn inference_direct_conv_matches_flex_conv() {
+    // G's stem and head shapes (one input or one output channel, 7×7), with zero padding and
+    // with the reflection read in place, and a small 3×3; batch 1 and 2.
+    let dev = Device::flex();
+    dev.seed(7);
+    for &(b, ci, co, k, pad, side, reflect) in &[
+        (1, 1, 16, 7, 0, 40, false),
+        (2, 16, 1, 7, 3, 23, true),
+        (1, 64, 1, 7, 3, 30, true),
+        (2, 1, 64, 7, 3, 17, false),
+        (1, 16, 4, 3, 1, 9, false),
+    ] {
+        let own = if reflect { 0 } else { pad };
+        let conv = inference_conv(ci, co, k, own, &dev);
+        let x = Tensor::<4>::random(
+            [b, ci, side, side + 3],
+            Distribution::Uniform(-1.0, 1.0),
+            &dev,
+        );
+        let (fast, plain) = if reflect {
+            let fast = direct_conv::conv_reflect(&conv, &x, pad).expect("direct path");
+            (fast, conv.forward(reflect_pad(x.clone(), pad)))
+        } else {
+            let fast = direct_conv::conv(&conv, &x).expect("direct path");
+            (fast, conv.forward(x.clone()))
+        };
+        let d = max_rel_diff(fast.clone(), plain);
+        assert!(
+            d < 1e-5,
+            "{b}x{ci}->{co} k{k} pad {pad} reflect {reflect}: {d:e}"
+        );
+        // The generator's entry points take it.
+        let via = if reflect {
+            conv_reflect(&conv, x, pad)
+        } else {
+            conv_forward(&conv, x)
+        };
+        assert_eq!(max_rel_diff(via, fast), 0.0);
+    }
+    // More than `MAX_FILTERS` filters: not this path.
+    let conv = inference_conv(32, 16, 7, 3, &dev);
+    let x = Tensor::<4>::random([1, 32, 12, 12], Distribution::Uniform(-1.0, 1.0), &dev);
+    assert!(direct_conv::conv(&conv, &x).is_none());
+}
+
+#[test]
+fn inference_upsample_matches_burn_interpolate() {
+    // `blur_up` at inference (one pass per plane) against Burn's bilinear interpolate, on even,
+    // odd and one-cell sides; tracked tensors keep Burn's op.
+    let dev = Device::flex();
+    dev.seed(8);
+    for &(b, c, h, w) in &[(1, 3, 8, 8), (2, 5, 7, 11), (1, 2, 1, 1), (1, 4, 1, 6)] {
+        let x = Tensor::<4>::random([b, c, h, w], Distribution::Uniform(-1.0, 1.0), &dev);
+        let fast = gan::fused::upsample2x(&x).expect("an untracked f32 tensor on Flex");
+        let mut o = InterpolateOptions::new(InterpolateMode::Bilinear);
+        o.align_corners = false;
+        o.output_size = Some([2 * h, 2 * w]);
+        let plain = interpolate(x.clone(), o);
+        let d = max_rel_diff(fast.clone(), plain);
+        assert!(d < 1e-6, "{b}x{c}x{h}x{w}: {d:e}");
+        assert_eq!(max_rel_diff(gan::nets::blur_up(x), fast), 0.0);
+    }
+    let ad = Device::flex().autodiff();
+    let x = Tensor::<4>::random([1, 2, 4, 4], Distribution::Default, &ad).require_grad();
+    assert!(gan::fused::upsample2x(&x).is_none());
 }
 
 #[test]
