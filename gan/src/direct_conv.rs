@@ -2,7 +2,7 @@
 //! direct sum of shifted rows on Flex.
 //!
 //! Why: Flex's conv took 120 ms for the ngf-64 generator's stem at 256² and about as long for
-//! its head (205 M multiply-adds each), a seventh of the pass on one thread. With one input or
+//! its head (205 M multiply-adds each), nearly a tenth of the pass on one thread. With one input or
 //! one output channel there is no matrix product to hand to gemm, and im2col would copy the
 //! input 49 times. Here each output row is `bias + Σ w · (input row shifted by kx)` over the
 //! input channels and kernel rows: each term one vectorised multiply-add over a row that stays

@@ -90,7 +90,7 @@ pub fn blur_down(x: &Tensor<4>) -> Option<Tensor<4>> {
 /// otherwise (training keeps Burn's interpolate and its backward).
 ///
 /// Why: Flex's bilinear interpolate took 100 and 190 ms of the ngf-64 generator's 256² pass
-/// on one thread, two tenths of it.
+/// on one thread, a tenth of it.
 pub fn upsample2x(x: &Tensor<4>) -> Option<Tensor<4>> {
     if !on_flex_f32(x) || x.is_tracked() || !inference_fast("up") {
         return None;

@@ -6,8 +6,9 @@
 //! Algorithms for Convolutional Neural Networks", 2016) spends 36: each 6×6 input tile and each
 //! filter is transformed once (`Bᵀ d B`, `G g Gᵀ`), the channel sums become 36 independent
 //! matrix products `U[ξ] (Co×Ci) · V[ξ] (Ci×tiles)`, and `Aᵀ m A` maps each 6×6 product back
-//! to a 4×4 output block. The transforms are linear passes over the activations; the products
-//! are plain gemms, run one per task on rayon.
+//! to a 4×4 output block. The transforms are linear passes over the activations and the
+//! products plain gemms; rayon tasks take a few block rows each through all three steps (see
+//! [`forward`]).
 //!
 //! Only for untracked f32 tensors on Flex (inference, evaluation): training keeps the fused row
 //! split of [`crate::fused_conv`], whose backward this does not have. Float rounding differs
@@ -49,9 +50,9 @@ pub fn conv(c: &Conv2d, x: &Tensor<4>) -> Option<Tensor<4>> {
     inference_conv(c, x, pad, false, true)
 }
 
-/// Fewest input or output channels for which the transforms pay for themselves (below it the
-/// three transform passes cost more than the multiplies they save; measured with
-/// `examples/conv_probe.rs`).
+/// Fewest input or output channels for the Winograd path. Not tuned: the narrowest convs
+/// measured (the `cpu-small` net's 16-channel layers) gain; with fewer channels the transforms'
+/// per-tile cost approaches the multiplies they save.
 pub const MIN_CHANNELS: usize = 8;
 
 /// Sizes of one conv: input `[b, ci, h, w]`, output `[b, co, ho, wo]`, `th × tw` output blocks
