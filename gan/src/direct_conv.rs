@@ -2,9 +2,9 @@
 //! direct sum of shifted rows on Flex.
 //!
 //! Why: Flex's conv took 120 ms for the ngf-64 generator's stem at 256² and about as long for
-//! its head (205 M multiply-adds each), nearly a tenth of the pass on one thread. With one input or
-//! one output channel there is no matrix product to hand to gemm, and im2col would copy the
-//! input 49 times. Here each output row is `bias + Σ w · (input row shifted by kx)` over the
+//! its head (205 M multiply-adds each), nearly a tenth of the pass on one thread. With one
+//! input or one output channel there is no matrix product to hand to gemm, and im2col would
+//! copy the input 49 times. Here each output row is `bias + Σ w · (input row shifted by kx)` over the
 //! input channels and kernel rows: each term one vectorised multiply-add over a row that stays
 //! in L1. Output rows are the parallel tasks, so a single output plane (the head) still uses
 //! both cores. The padding (zeros or reflection) is copied once into a padded input.
