@@ -148,12 +148,23 @@ impl Cleaner {
 
     /// Run the generator on one `size×size` image (values top row first).
     pub fn translate(&self, data: &[f32]) -> Vec<f32> {
-        let s = self.model.size;
-        let c = self.model.input_nc;
-        let v: Vec<f32> = (0..c).flat_map(|_| data.iter().copied()).collect();
-        let x = Tensor::<4>::from_data(TensorData::new(v, [1, c, s, s]), &self.dev);
+        self.translate_batch(&[data]).pop().unwrap_or_default()
+    }
+
+    /// Run the generator on several `size×size` images in one pass (one batch).
+    pub fn translate_batch(&self, images: &[&[f32]]) -> Vec<Vec<f32>> {
+        let (s, c, b) = (self.model.size, self.model.input_nc, images.len());
+        if b == 0 {
+            return Vec::new();
+        }
+        let v: Vec<f32> = images
+            .iter()
+            .flat_map(|img| (0..c).flat_map(move |_| img.iter().copied()))
+            .collect();
+        let x = Tensor::<4>::from_data(TensorData::new(v, [b, c, s, s]), &self.dev);
         let y = self.g.forward(x).narrow(1, 0, 1);
-        y.into_data().try_into_vec_as::<f32>().unwrap_or_default()
+        let y = y.into_data().try_into_vec_as::<f32>().unwrap_or_default();
+        y.chunks(s * s).map(<[f32]>::to_vec).collect()
     }
 
     /// The mode this generator was trained for: tiled for a model trained on native-resolution
@@ -234,24 +245,31 @@ impl Cleaner {
                 d / (s as f32 / 2.0)
             })
             .collect();
-        let mut acc = vec![0.0f32; w * h];
-        let mut wsum = vec![0.0f32; w * h];
+        // Tiles past a small map's border are padded with unknown (0). Tiles with nothing
+        // observed are skipped: nothing to clean, and what the generator would paint there is
+        // not from the map; the blend takes the overlapping tiles, and cells no other tile
+        // covers stay unknown.
+        let mut tiles = Vec::new();
         for &y0 in &starts(h) {
             for &x0 in &starts(w) {
-                // Tiles past a small map's border are padded with unknown (0).
                 let mut tile = vec![0.0f32; s * s];
                 for ty in 0..s.min(h - y0) {
                     for tx in 0..s.min(w - x0) {
                         tile[ty * s + tx] = img[(y0 + ty) * w + x0 + tx];
                     }
                 }
-                // Nothing observed in the tile: nothing to clean, and what the generator would
-                // paint there is not from the map. The blend takes the overlapping tiles; cells
-                // no other tile covers stay unknown.
-                if tile.iter().all(|&v| v == 0.0) {
-                    continue;
+                if tile.iter().any(|&v| v != 0.0) {
+                    tiles.push((y0, x0, tile));
                 }
-                let out = self.translate(&tile);
+            }
+        }
+        let mut acc = vec![0.0f32; w * h];
+        let mut wsum = vec![0.0f32; w * h];
+        // A few tiles per pass: the generator's per-tile work is small at the model size, and
+        // a batch gives its convs and norms enough rows to use both cores.
+        for batch in tiles.chunks(TILE_BATCH) {
+            let inputs: Vec<&[f32]> = batch.iter().map(|(_, _, t)| t.as_slice()).collect();
+            for ((y0, x0, _), out) in batch.iter().zip(self.translate_batch(&inputs)) {
                 for ty in 0..s.min(h - y0) {
                     for tx in 0..s.min(w - x0) {
                         let wt = win[ty] * win[tx];
@@ -268,6 +286,9 @@ impl Cleaner {
             .collect()
     }
 }
+
+/// Tiles per generator pass in tiled mode.
+const TILE_BATCH: usize = 8;
 
 /// Resize a generator output (free +1, occupied −1, unknown 0) class by class: each class's
 /// membership (`max(y, 0)`, `max(−y, 0)`, `1 − |y|`) is resized and the strongest class wins.

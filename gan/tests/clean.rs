@@ -179,3 +179,34 @@ fn output_far_from_observed_cells_stays_unknown() {
         );
     }
 }
+
+#[test]
+fn a_batch_translates_each_image_as_alone() {
+    // Tiled mode runs its tiles in batches: each image of a batch gets the output it gets on
+    // its own (to float rounding), and in its own place.
+    let dir = tempfile::tempdir().unwrap();
+    let c = cleaner(dir.path());
+    let images: Vec<Vec<f32>> = [(32, 32), (32, 20), (24, 32)]
+        .iter()
+        .map(|&(w, h)| {
+            let mut img = grid_to_image(&test_map(w, h));
+            img.resize(32 * 32, 0.0);
+            img
+        })
+        .collect();
+    let refs: Vec<&[f32]> = images.iter().map(Vec::as_slice).collect();
+    let batch = c.translate_batch(&refs);
+    assert_eq!(batch.len(), 3);
+    for (img, out) in images.iter().zip(&batch) {
+        let alone = c.translate(img);
+        assert_eq!(alone.len(), 32 * 32);
+        let d = alone
+            .iter()
+            .zip(out)
+            .fold(0f32, |m, (a, b)| m.max((a - b).abs()));
+        assert!(d < 1e-5, "batched output differs by {d:e}");
+    }
+    // The three inputs differ, so a mix-up of batch positions would show.
+    assert!(batch[0] != batch[1] && batch[1] != batch[2]);
+    assert!(c.translate_batch(&[]).is_empty());
+}
