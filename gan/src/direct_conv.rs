@@ -13,13 +13,13 @@
 //! [`crate::fused_conv`], which have a backward. `GANSLAM_UNFUSED=direct` (or `infer`) switches
 //! it off.
 use burn::backend::flex::FlexTensor;
-use burn::nn::PaddingConfig2d;
 use burn::nn::conv::Conv2d;
 use burn::tensor::Tensor;
 use rayon::prelude::*;
 
 use crate::fused::{contiguous, inference_fast, tensor, values, zeroed};
-use crate::fused_conv::inference_conv;
+use crate::fused_conv::{inference_conv, reflect_index};
+use crate::nets::plain_pad;
 
 /// Most `Ci·Co` filters for which the direct sum beats Flex's conv (the stem and head of the
 /// ngf-64 generator have 64).
@@ -29,34 +29,24 @@ pub const MAX_FILTERS: usize = 256;
 /// with symmetric zero padding and at most [`MAX_FILTERS`] filters, on untracked f32 Flex
 /// tensors. `None` otherwise.
 pub fn conv(c: &Conv2d, x: &Tensor<4>) -> Option<Tensor<4>> {
-    let pad = match c.padding {
-        PaddingConfig2d::Valid => 0,
-        PaddingConfig2d::Explicit(t, l, b, r) if t == l && t == b && t == r => t,
-        _ => return None,
-    };
-    call(c, x, pad, false)
+    call(c, x, plain_pad(c)?, false)
 }
 
 /// `c.forward(reflect(x, p))` (`nets::reflect`) as the direct sum, for a conv without padding
 /// of its own; `None` where [`conv`] would not apply, or `p` ≥ H, W.
 pub fn conv_reflect(c: &Conv2d, x: &Tensor<4>, p: usize) -> Option<Tensor<4>> {
     let [_, _, h, w] = x.dims();
-    if !matches!(
-        c.padding,
-        PaddingConfig2d::Valid | PaddingConfig2d::Explicit(0, 0, 0, 0)
-    ) || p >= h
-        || p >= w
-    {
+    if plain_pad(c) != Some(0) || p >= h || p >= w {
         return None;
     }
     call(c, x, p, true)
 }
 
+/// The direct sum for a plain conv (see [`plain_pad`]) padded by `pad`, where it fits.
 fn call(c: &Conv2d, x: &Tensor<4>, pad: usize, reflect: bool) -> Option<Tensor<4>> {
     let [co, ci, kh, kw] = c.weight.dims();
     let [_, xc, h, wd] = x.dims();
-    let plain = c.groups == 1 && c.stride == [1, 1] && c.dilation == [1, 1];
-    let fits = plain && kh == kw && kh > 0 && ci == xc && h + 2 * pad >= kh && wd + 2 * pad >= kw;
+    let fits = kh == kw && kh > 0 && ci == xc && h + 2 * pad >= kh && wd + 2 * pad >= kw;
     if !fits || ci * co > MAX_FILTERS || !inference_fast("direct") {
         return None;
     }
@@ -83,18 +73,10 @@ pub(crate) fn forward(
     // Padded index → input index, or none (a zero).
     let source = |i: usize, len: usize| -> Option<usize> {
         let i = i as isize - pad as isize;
-        let n = len as isize;
         if reflect {
-            let r = if i < 0 {
-                -i
-            } else if i >= n {
-                2 * (n - 1) - i
-            } else {
-                i
-            };
-            Some(r as usize)
+            Some(reflect_index(i, len))
         } else {
-            (i >= 0 && i < n).then_some(i as usize)
+            (i >= 0 && i < len as isize).then_some(i as usize)
         }
     };
     let mut padded = zeroed(b * ci * hp * wp);

@@ -540,6 +540,14 @@ fn act_grad(v: f32, slope: f32) -> f32 {
     pos + (1.0 - pos) * slope
 }
 
+/// Mean and inverse standard deviation (biased variance, `eps` added) of one plane.
+fn plane_stats(x: &[f32], eps: f32) -> (f32, f32) {
+    let len = x.len() as f32;
+    let mean = lane_sum2(x, x, |v, _| v) / len;
+    let var = lane_sum2(x, x, |v, _| (v - mean) * (v - mean)) / len;
+    (mean, 1.0 / (var + eps).sqrt())
+}
+
 /// Output, normalised input, and per-plane inverse standard deviations.
 fn forward(x: &FlexTensor, eps: f32, slope: f32) -> (FlexTensor, FlexTensor, Vec<f32>) {
     let shape = x.layout().shape().clone();
@@ -553,10 +561,8 @@ fn forward(x: &FlexTensor, eps: f32, slope: f32) -> (FlexTensor, FlexTensor, Vec
         .zip(inv_std.par_iter_mut())
         .with_min_len(min_planes(n))
         .for_each(|((out, x), s)| {
-            let len = x.len() as f32;
-            let mean = lane_sum2(x, x, |v, _| v) / len;
-            let var = lane_sum2(x, x, |v, _| (v - mean) * (v - mean)) / len;
-            *s = 1.0 / (var + eps).sqrt();
+            let mean;
+            (mean, *s) = plane_stats(x, eps);
             for (o, &v) in out.iter_mut().zip(x) {
                 *o = (v - mean) * *s;
             }
@@ -580,10 +586,7 @@ fn forward_output(x: &FlexTensor, eps: f32, slope: f32) -> FlexTensor {
         .zip(xs.par_chunks(n.max(1)))
         .with_min_len(min_planes(n))
         .for_each(|(out, x)| {
-            let len = x.len() as f32;
-            let mean = lane_sum2(x, x, |v, _| v) / len;
-            let var = lane_sum2(x, x, |v, _| (v - mean) * (v - mean)) / len;
-            let s = 1.0 / (var + eps).sqrt();
+            let (mean, s) = plane_stats(x, eps);
             for (o, &v) in out.iter_mut().zip(x) {
                 *o = act((v - mean) * s, slope);
             }

@@ -161,6 +161,19 @@ pub(crate) fn inference_conv(
     ))
 }
 
+/// The index `j` (at most `len − 1` outside `0..len`) reflected into `0..len` without repeating
+/// the edge, as `nets::reflect` pads: `-1 → 1`, `len → len − 2`.
+pub(crate) fn reflect_index(j: isize, len: usize) -> usize {
+    let last = len as isize - 1;
+    (if j < 0 {
+        -j
+    } else if j > last {
+        2 * last - j
+    } else {
+        j
+    }) as usize
+}
+
 /// Sizes of one conv: input `[b, ci, h, w]`, kernel `k`, padded `hp × wp`, output `ho × wo`.
 #[derive(Clone, Copy, Debug)]
 struct Geom {
@@ -229,15 +242,7 @@ impl Geom {
     /// The input index that padded index `i` reads along an axis of length `len` (reflect
     /// mode: `-1 → 1`, `len → len − 2`).
     fn source(&self, i: usize, len: usize) -> usize {
-        let j = i as isize - self.pad as isize;
-        let last = len as isize - 1;
-        (if j < 0 {
-            -j
-        } else if j > last {
-            2 * last - j
-        } else {
-            j
-        }) as usize
+        reflect_index(i as isize - self.pad as isize, len)
     }
 
     /// Output columns `c` whose input column `c + kx − pad` lies inside the image.

@@ -157,13 +157,19 @@ const GEMM_MAX_COLS: usize = 1 << 21;
 /// The zero padding of `c` when it is a plain stride-1 conv whose weight is being trained: the
 /// convs [`conv_forward`] and [`conv_reflect`] may reformulate.
 fn trainable_pad(c: &Conv2d) -> Option<usize> {
+    plain_pad(c).filter(|_| c.weight.val().is_require_grad())
+}
+
+/// The zero padding of `c` when it is a plain conv (stride 1, dilation 1, one group, the same
+/// padding on all four sides); `None` otherwise. The convs the fast paths may reformulate.
+pub(crate) fn plain_pad(c: &Conv2d) -> Option<usize> {
     let pad = match c.padding {
         PaddingConfig2d::Valid => 0,
         PaddingConfig2d::Explicit(t, l, bo, r) if t == l && t == bo && t == r => t,
         _ => return None,
     };
     let plain = c.groups == 1 && c.stride == [1, 1] && c.dilation == [1, 1];
-    (plain && c.weight.val().is_require_grad()).then_some(pad)
+    plain.then_some(pad)
 }
 
 /// `conv_forward(c, reflect(x, p))` for a conv without padding of its own. When training on

@@ -17,7 +17,6 @@
 //! are rounded to three classes afterwards. `GANSLAM_UNFUSED=winograd` (or `infer`, or
 //! [`crate::fused::set_inference_fast_paths`]) switches it off.
 use burn::backend::flex::FlexTensor;
-use burn::nn::PaddingConfig2d;
 use burn::nn::conv::Conv2d;
 use burn::tensor::Tensor;
 use rayon::prelude::*;
@@ -26,6 +25,7 @@ use std::sync::{Arc, Mutex};
 
 use crate::fused::{contiguous, inference_fast, tensor, values, zeroed};
 use crate::fused_conv::{gemm_raw, inference_conv};
+use crate::nets::plain_pad;
 
 /// Positions of the 6×6 transformed tile.
 const XI: usize = 36;
@@ -34,15 +34,10 @@ const XI: usize = 36;
 /// 3×3 conv with symmetric zero padding ≤ 1 on untracked f32 Flex tensors, and at least
 /// [`MIN_CHANNELS`] input and output channels. `None` otherwise (the caller runs the conv).
 pub fn conv(c: &Conv2d, x: &Tensor<4>) -> Option<Tensor<4>> {
-    let pad = match c.padding {
-        PaddingConfig2d::Valid => 0,
-        PaddingConfig2d::Explicit(t, l, b, r) if t == l && t == b && t == r && t <= 1 => t,
-        _ => return None,
-    };
-    let plain = c.groups == 1 && c.stride == [1, 1] && c.dilation == [1, 1];
+    let pad = plain_pad(c).filter(|&p| p <= 1)?;
     let [co, ci, kh, kw] = c.weight.dims();
     let [_, xc, h, wd] = x.dims();
-    let fits = plain && kh == 3 && kw == 3 && ci == xc && h + 2 * pad >= 3 && wd + 2 * pad >= 3;
+    let fits = kh == 3 && kw == 3 && ci == xc && h + 2 * pad >= 3 && wd + 2 * pad >= 3;
     let small = ci < MIN_CHANNELS || co < MIN_CHANNELS;
     if !fits || small || !inference_fast("winograd") {
         return None;
@@ -401,7 +396,7 @@ fn comb<const N: usize>(terms: [(f32, &Lanes); N]) -> Lanes {
     out
 }
 
-/// [`bt_col`] on `LANES` tiles at once.
+/// `Bᵀ · d` for one 6-vector of `LANES` input tiles at once.
 #[inline(always)]
 fn bt_lanes(d: [&Lanes; 6]) -> [Lanes; 6] {
     [
@@ -414,7 +409,7 @@ fn bt_lanes(d: [&Lanes; 6]) -> [Lanes; 6] {
     ]
 }
 
-/// [`at_col`] on `LANES` products at once.
+/// `Aᵀ · m` for one 6-vector of `LANES` transformed products at once.
 #[inline(always)]
 fn at_lanes(m: [&Lanes; 6]) -> [Lanes; 4] {
     [
