@@ -18,7 +18,9 @@ import sys
 
 import numpy as np
 from PIL import Image
-from scipy.ndimage import binary_dilation
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from registered_target_bound import classes, dilate  # noqa: E402
 
 UNKNOWN = 205
 
@@ -42,11 +44,11 @@ def main():
         truth_path = os.path.join(src, "pairedB", n)
         if not os.path.exists(truth_path):
             sys.exit(f"{truth_path}: no true map for trainA/{n}")
-        a = np.array(Image.open(os.path.join(src, "trainA", n)))
-        t = np.array(Image.open(truth_path))
+        a = classes(os.path.join(src, "trainA", n))
+        t = np.array(Image.open(truth_path).convert("L"))
         if a.shape != t.shape:
             sys.exit(f"{truth_path}: {t.shape} differs from trainA/{n}'s {a.shape}")
-        near = binary_dilation(a != UNKNOWN, structure=np.ones((3, 3), bool), iterations=reach)
+        near = dilate(a != 0, reach)
         dst = os.path.join(out, "trainB", n)
         Image.fromarray(np.where(near, t, UNKNOWN).astype(np.uint8)).save(dst + ".tmp", "PNG")
         os.replace(dst + ".tmp", dst)

@@ -247,45 +247,45 @@ impl Cleaner {
             .collect();
         let mut acc = vec![0.0f32; w * h];
         let mut wsum = vec![0.0f32; w * h];
-        let mut blend = |y0: usize, x0: usize, out: &[f32]| {
-            for ty in 0..s.min(h - y0) {
-                for tx in 0..s.min(w - x0) {
-                    let wt = win[ty] * win[tx];
-                    let i = (y0 + ty) * w + x0 + tx;
-                    acc[i] += wt * out[ty * s + tx];
-                    wsum[i] += wt;
-                }
-            }
-        };
         // Tiles past a small map's border are padded with unknown (0). Tiles with nothing
         // observed are skipped: nothing to clean, and what the generator would paint there is
         // not from the map; the blend takes the overlapping tiles, and cells no other tile
         // covers stay unknown. Up to `TILE_BATCH` tiles go through the generator per pass (the
         // per-tile work at the model size is too small to keep both cores busy); only that
         // many are held at once, however large the map.
+        let mut run = |batch: &mut Vec<(usize, usize, Vec<f32>)>| {
+            let inputs: Vec<&[f32]> = batch.iter().map(|(_, _, t)| t.as_slice()).collect();
+            for ((y0, x0, _), out) in batch.iter().zip(self.translate_batch(&inputs)) {
+                for ty in 0..s.min(h - y0) {
+                    for tx in 0..s.min(w - x0) {
+                        let wt = win[ty] * win[tx];
+                        let i = (y0 + ty) * w + x0 + tx;
+                        acc[i] += wt * out[ty * s + tx];
+                        wsum[i] += wt;
+                    }
+                }
+            }
+            batch.clear();
+        };
         let mut batch: Vec<(usize, usize, Vec<f32>)> = Vec::with_capacity(TILE_BATCH);
-        let ys = starts(h);
         let xs = starts(w);
-        let positions = ys.iter().flat_map(|&y0| xs.iter().map(move |&x0| (y0, x0)));
-        let mut positions = positions.peekable();
-        while let Some((y0, x0)) = positions.next() {
-            let mut tile = vec![0.0f32; s * s];
-            for ty in 0..s.min(h - y0) {
-                for tx in 0..s.min(w - x0) {
-                    tile[ty * s + tx] = img[(y0 + ty) * w + x0 + tx];
+        for &y0 in &starts(h) {
+            for &x0 in &xs {
+                let mut tile = vec![0.0f32; s * s];
+                for ty in 0..s.min(h - y0) {
+                    for tx in 0..s.min(w - x0) {
+                        tile[ty * s + tx] = img[(y0 + ty) * w + x0 + tx];
+                    }
                 }
-            }
-            if tile.iter().any(|&v| v != 0.0) {
-                batch.push((y0, x0, tile));
-            }
-            if batch.len() == TILE_BATCH || (positions.peek().is_none() && !batch.is_empty()) {
-                let inputs: Vec<&[f32]> = batch.iter().map(|(_, _, t)| t.as_slice()).collect();
-                for ((y0, x0, _), out) in batch.iter().zip(self.translate_batch(&inputs)) {
-                    blend(*y0, *x0, &out);
+                if tile.iter().any(|&v| v != 0.0) {
+                    batch.push((y0, x0, tile));
                 }
-                batch.clear();
+                if batch.len() == TILE_BATCH {
+                    run(&mut batch);
+                }
             }
         }
+        run(&mut batch);
         acc.iter()
             .zip(&wsum)
             .map(|(a, ws)| if *ws > 0.0 { a / ws } else { 0.0 })

@@ -561,10 +561,10 @@ fn forward(x: &FlexTensor, eps: f32, slope: f32) -> (FlexTensor, FlexTensor, Vec
         .zip(inv_std.par_iter_mut())
         .with_min_len(min_planes(n))
         .for_each(|((out, x), s)| {
-            let mean;
-            (mean, *s) = plane_stats(x, eps);
+            let (mean, inv_std) = plane_stats(x, eps);
+            *s = inv_std;
             for (o, &v) in out.iter_mut().zip(x) {
-                *o = (v - mean) * *s;
+                *o = (v - mean) * inv_std;
             }
         });
     let xhat = tensor(xhat, shape);
