@@ -71,8 +71,10 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     for path in &configs {
         let mut cfg = GanConfig::load(path)?;
         // Times CUT's iteration, as the PyTorch script does: the paired term (one weighted L1
-        // on the output) needs true maps the random data has not, and is not in CUT.
+        // on the output) needs true maps the random data has not, and is not in CUT; so is
+        // the supervised warm-up, which runs no CUT loss.
         cfg.lambda_paired = 0.0;
+        cfg.supervised_iters = 0;
         cfg.min_known = 0.0;
         let s = cfg.model.size;
         if !infer_only {

@@ -96,8 +96,14 @@ pub struct GanConfig {
     pub num_patches: usize,
     /// PatchNCE temperature τ (CUT: 0.07).
     pub nce_t: f64,
+    /// Weight of the LSGAN term; 0 skips D and its step (a supervised-only run).
     pub lambda_gan: f64,
+    /// Weight of PatchNCE (X and, with `nce_idt`, Y); 0 skips F and the NCE passes.
     pub lambda_nce: f64,
+    /// Iterations at the start of the run that train G on the paired term alone (no D, no
+    /// PatchNCE: ≈ 5× faster each), before CUT's losses join; needs `lambda_paired > 0`.
+    /// 0 (the default) = CUT from the first iteration.
+    pub supervised_iters: u64,
     /// Weight of a supervised L1 term towards each sample's true map (`pairedB/`), on the
     /// cells near what the robot observed ([`crate::data::paired_target`]). Not in CUT or the
     /// paper (0 there, the default): the simulator knows the truth, and an unpaired GAN does
@@ -163,6 +169,7 @@ impl Default for GanConfig {
             lambda_gan: 1.0,
             lambda_nce: 1.0,
             lambda_paired: 0.0,
+            supervised_iters: 0,
             paired_radius: 3,
             paired_wall_weight: 1.0,
             paired_tolerance: 0,
@@ -242,8 +249,20 @@ impl GanConfig {
         if !(self.lr > 0.0 && self.lr <= 1.0) {
             return Err("lr: must be in (0, 1]".into());
         }
-        if !(self.lambda_paired >= 0.0 && self.lambda_paired.is_finite()) {
-            return Err("lambda_paired: must be a finite number >= 0".into());
+        for (key, v) in [
+            ("lambda_gan", self.lambda_gan),
+            ("lambda_nce", self.lambda_nce),
+            ("lambda_paired", self.lambda_paired),
+        ] {
+            if !(v >= 0.0 && v.is_finite()) {
+                return Err(format!("{key}: must be a finite number >= 0"));
+            }
+        }
+        if self.supervised_iters > 0 && self.lambda_paired == 0.0 {
+            return Err("supervised_iters: needs lambda_paired > 0 (the warm-up trains the paired term alone)".into());
+        }
+        if self.lambda_gan + self.lambda_nce + self.lambda_paired == 0.0 {
+            return Err("lambda_gan, lambda_nce, lambda_paired: at least one must be > 0".into());
         }
         if !(self.paired_wall_weight > 0.0 && self.paired_wall_weight.is_finite()) {
             return Err("paired_wall_weight: must be a finite number > 0".into());

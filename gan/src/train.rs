@@ -315,14 +315,23 @@ impl Trainer {
         let (a, b, paired, mut rng) = self.sample(iter);
         let real_a = self.image(a);
         let real_b = self.image(b);
-        let idt = self.cfg.nce_idt;
+        // A supervised warm-up (`supervised_iters`) trains G on the paired term alone first.
+        let warm_up = iter < self.cfg.supervised_iters;
+        let adversarial = self.cfg.lambda_gan > 0.0 && !warm_up;
+        let contrastive = self.cfg.lambda_nce > 0.0 && !warm_up;
+        let idt = self.cfg.nce_idt && contrastive;
         let real = if idt {
             Tensor::cat(vec![real_a.clone(), real_b.clone()], 0)
         } else {
             real_a.clone()
         };
         // One G pass gives the translation and the source NCE features.
-        let (fake, feats_k) = self.g.forward_with_taps(real, &self.cfg.nce_layers);
+        let taps: &[usize] = if contrastive {
+            &self.cfg.nce_layers
+        } else {
+            &[]
+        };
+        let (fake, feats_k) = self.g.forward_with_taps(real, taps);
         let fake_b = fake.clone().narrow(0, 0, 1);
         let loss_paired = paired.map(|p| {
             let y = fake_b.clone().narrow(1, 0, 1);
@@ -349,38 +358,62 @@ impl Trainer {
         });
 
         // D step: fake and real in one batch of 2 (instance norm and convs act per image, so
-        // the scores are those of two separate passes, at one pass's op overhead).
-        let pred = self
-            .d
-            .forward(Tensor::cat(vec![fake_b.clone().detach(), real_b], 0));
-        let pred_fake = pred.clone().narrow(0, 0, 1);
-        let pred_real = pred.narrow(0, 1, 1);
-        let loss_d = (pred_fake.powf_scalar(2.0).mean()
-            + pred_real.sub_scalar(1.0).powf_scalar(2.0).mean())
-        .mul_scalar(0.5);
-        let gd = GradientsParams::from_grads(loss_d.backward(), &self.d);
-        self.d = self.opt_d.step(lr, self.d.clone(), gd);
+        // the scores are those of two separate passes, at one pass's op overhead). Skipped, with
+        // the adversarial term, at `lambda_gan` 0 and in the warm-up: D could not reach G.
+        let loss_d = adversarial.then(|| {
+            let pred = self
+                .d
+                .forward(Tensor::cat(vec![fake_b.clone().detach(), real_b], 0));
+            let pred_fake = pred.clone().narrow(0, 0, 1);
+            let pred_real = pred.narrow(0, 1, 1);
+            let loss_d = (pred_fake.powf_scalar(2.0).mean()
+                + pred_real.sub_scalar(1.0).powf_scalar(2.0).mean())
+            .mul_scalar(0.5);
+            let gd = GradientsParams::from_grads(loss_d.backward(), &self.d);
+            self.d = self.opt_d.step(lr, self.d.clone(), gd);
+            loss_d
+        });
 
         // G + F step, D frozen (its gradients are neither computed nor applied).
-        let d_frozen = self.d.clone().no_grad();
-        let loss_gan = d_frozen
-            .forward(fake_b)
-            .sub_scalar(1.0)
-            .powf_scalar(2.0)
-            .mean()
-            .mul_scalar(self.cfg.lambda_gan);
-        let nces = self.nce(&feats_k, fake, &mut rng);
-        let nce_x = nces[0].clone();
+        let loss_gan = adversarial.then(|| {
+            self.d
+                .clone()
+                .no_grad()
+                .forward(fake_b)
+                .sub_scalar(1.0)
+                .powf_scalar(2.0)
+                .mean()
+                .mul_scalar(self.cfg.lambda_gan)
+        });
+        // PatchNCE likewise only when it is weighted.
+        let nces = if contrastive {
+            self.nce(&feats_k, fake, &mut rng)
+        } else {
+            Vec::new()
+        };
+        let nce_x = nces.first().cloned();
         let nce_y = nces.get(1).cloned();
-        let nce_total = match &nce_y {
-            Some(y) => (nce_x.clone() + y.clone()).mul_scalar(0.5),
-            None => nce_x.clone(),
-        }
-        .mul_scalar(self.cfg.lambda_nce);
-        let mut total = loss_gan.clone() + nce_total;
-        if let Some(p) = &loss_paired {
-            total = total + p.clone();
-        }
+        let nce_total = nce_x.clone().map(|x| {
+            match &nce_y {
+                Some(y) => (x + y.clone()).mul_scalar(0.5),
+                None => x,
+            }
+            .mul_scalar(self.cfg.lambda_nce)
+        });
+        let Some(total) = [loss_gan.clone(), nce_total, loss_paired.clone()]
+            .into_iter()
+            .flatten()
+            .reduce(|a, b| a + b)
+        else {
+            // Validation rejects a config with every weight 0; nothing to learn here.
+            self.iter += 1;
+            return StepLosses {
+                iter: self.iter,
+                epoch,
+                lr,
+                ..StepLosses::default()
+            };
+        };
         let mut grads = total.backward();
         let gg = GradientsParams::from_module(&mut grads, &self.g);
         let gf = GradientsParams::from_module(&mut grads, &self.f);
@@ -392,9 +425,9 @@ impl Trainer {
             iter: self.iter,
             epoch,
             lr,
-            d: s(loss_d),
-            g_gan: s(loss_gan),
-            nce_x: s(nce_x),
+            d: loss_d.map(s).unwrap_or(0.0),
+            g_gan: loss_gan.map(s).unwrap_or(0.0),
+            nce_x: nce_x.map(s).unwrap_or(0.0),
             nce_y: nce_y.map(s).unwrap_or(0.0),
             paired: loss_paired.map(s).unwrap_or(0.0),
             g_total: s(total),

@@ -252,3 +252,83 @@ fn paired_term_is_trained_and_logged() {
     let err = Trainer::new(cfg, data, dev()).err().unwrap().to_string();
     assert!(err.contains("pairedB") && err.contains("trainA"), "{err}");
 }
+
+#[test]
+fn supervised_only_run_skips_d_and_nce() {
+    let _guard = lock();
+    let dir = tempfile::tempdir().unwrap();
+    write_paired_dataset(dir.path());
+    let data = Dataset::open(dir.path(), S).unwrap();
+    let cfg = GanConfig {
+        lambda_gan: 0.0,
+        lambda_nce: 0.0,
+        lambda_paired: 10.0,
+        paired_wall_weight: 4.0,
+        nce_idt: false,
+        ..tiny()
+    };
+    let mut t = Trainer::new(cfg.clone(), data, dev()).unwrap();
+    let d_before = dir.path().join("d_before.bpk");
+    save_module(&t.d, &d_before).unwrap();
+    let losses: Vec<_> = (0..120).map(|_| t.step()).collect();
+    assert!(
+        losses
+            .iter()
+            .all(|l| l.d == 0.0 && l.g_gan == 0.0 && l.nce_x == 0.0 && l.nce_y == 0.0),
+        "D and NCE terms must be skipped: {:?}",
+        losses[0]
+    );
+    let (p0, p1) = first_and_last_ten(&losses, |l| l.paired);
+    assert!(p0 > 0.0 && p1 < 0.7 * p0, "paired L1 {p0} → {p1}");
+    assert!(losses.iter().all(|l| l.g_total == l.paired));
+    // D is never stepped.
+    let d_after = dir.path().join("d_after.bpk");
+    save_module(&t.d, &d_after).unwrap();
+    assert_eq!(
+        std::fs::read(&d_before).unwrap(),
+        std::fs::read(&d_after).unwrap()
+    );
+
+    // Every weight at 0 is refused, naming the keys.
+    let none = GanConfig {
+        lambda_paired: 0.0,
+        ..cfg.clone()
+    };
+    let err = none.validate().unwrap_err();
+    assert!(
+        err.contains("lambda_gan") && err.contains("lambda_paired"),
+        "{err}"
+    );
+
+    // A warm-up: the paired term alone for 20 iterations, then CUT's losses join.
+    let warm = GanConfig {
+        lambda_gan: 1.0,
+        lambda_nce: 1.0,
+        nce_idt: true,
+        supervised_iters: 20,
+        ..cfg
+    };
+    let data = Dataset::open(dir.path(), S).unwrap();
+    let mut t = Trainer::new(warm.clone(), data, dev()).unwrap();
+    let losses: Vec<_> = (0..30).map(|_| t.step()).collect();
+    for l in &losses[..20] {
+        assert!(
+            l.d == 0.0 && l.g_gan == 0.0 && l.nce_x == 0.0 && l.nce_y == 0.0,
+            "{l:?}"
+        );
+        assert!(l.paired > 0.0 && l.g_total == l.paired, "{l:?}");
+    }
+    for l in &losses[20..] {
+        assert!(
+            l.d > 0.0 && l.g_gan > 0.0 && l.nce_x > 0.0 && l.nce_y > 0.0,
+            "{l:?}"
+        );
+    }
+    let err = GanConfig {
+        lambda_paired: 0.0,
+        ..warm
+    }
+    .validate()
+    .unwrap_err();
+    assert!(err.contains("supervised_iters"), "{err}");
+}
