@@ -405,7 +405,8 @@ impl Trainer {
             .flatten()
             .reduce(|a, b| a + b)
         else {
-            // Validation rejects a config with every weight 0; nothing to learn here.
+            // Not reached: validation asks for a weight > 0, and with a paired term every
+            // trained sample has its target (`a_index`). Nothing to learn, so nothing steps.
             self.iter += 1;
             return StepLosses {
                 iter: self.iter,
