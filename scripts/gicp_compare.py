@@ -9,8 +9,11 @@ kiss-icp (PyPI), on the real data in ../shared/data/real/lidar3d/.
    on ONE thread, median of 15 runs, against our GICP with the same settings on one thread.
 2. The 4 KITTI frames: kiss-icp (default config, no deskew) frame-to-frame motion against our
    DLO odometry and plain scan-to-scan GICP.
-3. Per-scan DLO odometry time on full-resolution synthetic VLP-16 sweeps (Rust only): the
-   12 × 10 m flat (~2,300 points per scan) and the 48 × 36 m hall (~7,500, the issue's size).
+3. Per-scan DLO odometry time on full-resolution synthetic VLP-16 sweeps: the 12 × 10 m flat
+   (~2,300 points per scan) and the 48 × 36 m hall (~7,500, the issue's size).
+4. small_gicp doing the same per-scan work on the same hall sweeps (crop, voxel + 10-NN
+   covariances + k-d tree, S2S from the constant-velocity guess, S2M against the keyframe
+   submap, DLO's convergence settings, one thread), against our odometry's CPU time per scan.
 
 The peers are installed into a private virtual environment (default /tmp/ganslam-gicp-venv);
 the product never depends on them. Timings are wall-clock on this machine; both sides run in
@@ -92,6 +95,66 @@ print("PEERS " + json.dumps(out))
 '''
 
 
+HALL_CODE = r'''
+# small_gicp doing our per-scan DLO work on the same hall sweeps, one thread, DLO's settings:
+# crop cube 1 m, voxel 0.25 m + 10-NN covariances + k-d tree (preprocess_points), S2S GICP
+# against the previous scan from the constant-velocity guess (1 m, 32 iterations, 2e-3 rad /
+# 0.01 m), S2M GICP from that guess against the keyframe submap (0.5 m). Keyframes are the
+# scans where our odometry made one (keyframes.txt); the submap is rebuilt after each (0.5 m
+# voxels, 20-NN covariances), timed apart, as our submap stage is. Thread CPU time.
+import json, sys, time
+import numpy as np
+import small_gicp
+from pathlib import Path
+d = Path(sys.argv[1])
+files = sorted(d.glob("*.bin"))
+keys = {int(l) for l in (d / "keyframes.txt").read_text().split()}
+truth = [np.vstack([np.array(l.split(), float).reshape(3, 4), [0, 0, 0, 1]])
+         for l in (d / "truth.txt").read_text().splitlines()]
+eps = dict(num_threads=1, max_iterations=32, rotation_epsilon=2e-3, translation_epsilon=0.01)
+prev = prev_tree = submap = submap_tree = None
+kf_world = []
+pose, delta = np.eye(4), np.eye(4)
+ms, crop_ms, pre_ms, s2s_ms, s2m_ms, sub_ms, s2s_it, s2m_it, npts, se = ([] for _ in range(10))
+for i, f in enumerate(files):
+    raw = np.fromfile(f, dtype="<f4").reshape(-1, 4)[:, :3].astype(np.float64)
+    t0 = time.thread_time()
+    raw = raw[np.isfinite(raw).all(axis=1)]
+    pts = raw[~(np.abs(raw) <= 1.0).all(axis=1)]
+    t1 = time.thread_time()
+    cloud, tree = small_gicp.preprocess_points(pts, downsampling_resolution=0.25, num_neighbors=10, num_threads=1)
+    t2 = time.thread_time()
+    if prev is not None:
+        r = small_gicp.align(prev, cloud, prev_tree, init_T_target_source=delta,
+                             max_correspondence_distance=1.0, **eps)
+        s2s_it.append(r.iterations)
+        guess = pose @ r.T_target_source
+        t3 = time.thread_time()
+        r = small_gicp.align(submap, cloud, submap_tree, init_T_target_source=guess,
+                             max_correspondence_distance=0.5, **eps)
+        s2m_it.append(r.iterations)
+        new = r.T_target_source
+        t4 = time.thread_time()
+        delta, pose = np.linalg.inv(pose) @ new, new
+        ms.append((t4 - t0) * 1e3); crop_ms.append((t1 - t0) * 1e3); pre_ms.append((t2 - t1) * 1e3)
+        s2s_ms.append((t3 - t2) * 1e3); s2m_ms.append((t4 - t3) * 1e3)
+        npts.append(cloud.size())
+    prev, prev_tree = cloud, tree
+    se.append(np.sum((pose[:3, 3] - truth[i][:3, 3]) ** 2))
+    if i in keys:
+        t5 = time.thread_time()
+        kf_world.append(small_gicp.voxelgrid_sampling(pts, 0.5, num_threads=1).points()[:, :3] @ pose[:3, :3].T + pose[:3, 3])
+        submap, submap_tree = small_gicp.preprocess_points(np.vstack(kf_world), downsampling_resolution=0.5, num_neighbors=20, num_threads=1)
+        sub_ms.append((time.thread_time() - t5) * 1e3)
+med = lambda v: float(np.median(v)) if v else float("nan")
+print("HALL " + json.dumps(dict(scans=len(files), points_median=med(npts), cpu_ms_median=med(ms),
+    cpu_ms_mean=float(np.mean(ms)), crop_ms=med(crop_ms), preprocess_ms=med(pre_ms), s2s_ms=med(s2s_ms),
+    s2m_ms=med(s2m_ms), s2s_iterations_mean=float(np.mean(s2s_it)), s2m_iterations_mean=float(np.mean(s2m_it)),
+    submap_rebuilds=len(sub_ms), submap_ms_mean=float(np.mean(sub_ms)) if sub_ms else 0.0,
+    ate_m=float(np.sqrt(np.mean(se))))))
+'''
+
+
 def run_rust() -> dict:
     cmd = ["cargo", "test", "--release", "-p", "slam", "--test", "lidar3d_bench", "--",
            "--ignored", "--nocapture", "--test-threads", "1", "bench_"]
@@ -105,6 +168,20 @@ def run_rust() -> dict:
             j = json.loads(m.group(1))
             res[j["name"]] = j
     return res
+
+
+def run_hall(py: Path) -> dict:
+    """Dumps the hall sweeps with our poses and keyframes, then runs HALL_CODE on them."""
+    import tempfile
+    with tempfile.TemporaryDirectory(prefix="ganslam-hall-") as d:
+        cmd = ["cargo", "test", "--release", "-p", "slam", "--test", "lidar3d_bench", "--",
+               "--ignored", "--nocapture", "--test-threads", "1", "dump_hall_sweeps"]
+        p = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True,
+                           env={**os.environ, "GANSLAM_HALL_DUMP": d})
+        if p.returncode != 0:
+            sys.exit(f"dumping the hall sweeps failed:\n{p.stdout}\n{p.stderr}")
+        p = subprocess.run([str(py), "-c", HALL_CODE, d], capture_output=True, text=True, check=True)
+        return json.loads(p.stdout.split("HALL ", 1)[1])
 
 
 def main():
@@ -160,8 +237,20 @@ def main():
               f"({v['ms_median']:.2f} wall), ATE {v['ate_m'] * 100:.2f} cm, {v['keyframes']} keyframes; "
               f"stage wall ms: {split}")
         print(json.dumps(v))
+    hall = run_hall(py)
+    ours = rust.get("vlp16_odometry_large")
+    print("\n== the same per-scan work on the hall sweeps: small_gicp vs ganslam (one thread, CPU ms) ==")
+    print(f"small_gicp: median {hall['cpu_ms_median']:.2f} ms/scan ({hall['crop_ms']:.2f} of it the crop in numpy), "
+          f"preprocess {hall['preprocess_ms']:.2f}, S2S {hall['s2s_ms']:.2f}, S2M {hall['s2m_ms']:.2f}; "
+          f"ATE {hall['ate_m'] * 100:.2f} cm; {hall['points_median']:.0f} pts")
+    if ours is not None:
+        rest = hall["cpu_ms_median"] - hall["crop_ms"]
+        print(f"ganslam:    median {ours['cpu_ms_median']:.2f} ms/scan, ATE {ours['ate_m'] * 100:.2f} cm; "
+              f"{hall['cpu_ms_median'] / ours['cpu_ms_median']:.2f}x faster ({rest / ours['cpu_ms_median']:.2f}x "
+              f"without small_gicp's numpy crop)")
+    print(json.dumps(hall))
     if a.json:
-        Path(a.json).write_text(json.dumps({"rust": rust, "peers": peers}, indent=1))
+        Path(a.json).write_text(json.dumps({"rust": rust, "peers": peers, "hall_small_gicp": hall}, indent=1))
 
 
 if __name__ == "__main__":

@@ -261,6 +261,60 @@ fn bench_vlp16_odometry_large() {
     );
 }
 
+/// Writes the large-hall sweeps for `scripts/gicp_compare.py`'s per-scan small_gicp run, into
+/// `$GANSLAM_HALL_DUMP` (skips without it): `NNNNNN.bin` (raw sweeps, KITTI layout with zero
+/// intensity), `poses.txt` (our odometry, one row-major 3×4 `world_from_sensor` per scan) and
+/// `keyframes.txt` (the indices of the scans that became keyframes) and `truth.txt` (the
+/// simulator's poses relative to the first, as `poses.txt`).
+#[test]
+#[ignore]
+fn dump_hall_sweeps() {
+    let Some(dir) = std::env::var_os("GANSLAM_HALL_DUMP") else {
+        eprintln!("skipping: set GANSLAM_HALL_DUMP to a folder");
+        return;
+    };
+    let dir = std::path::PathBuf::from(dir);
+    std::fs::create_dir_all(&dir).expect("dump folder");
+    let (w, wp) = hall();
+    let truth = waypoint_trajectory(&wp, 0.8, 0.1, 0.1, 0.5f64.to_radians(), 2);
+    let clouds = simulate(
+        &w,
+        &truth,
+        &Vlp16Config {
+            seed: 1,
+            ..Default::default()
+        },
+    )
+    .expect("sim");
+    let mut odo = Odometry::new(default_cfg());
+    let (mut poses, mut keys, mut gt) = (String::new(), String::new(), String::new());
+    let row = |t: &Isometry3<f64>| {
+        let m = t.to_homogeneous();
+        let v: Vec<String> = (0..3)
+            .flat_map(|r| (0..4).map(move |k| (r, k)))
+            .map(|(r, k)| format!("{:.9}", m[(r, k)]))
+            .collect();
+        v.join(" ") + "\n"
+    };
+    for (i, (c, t)) in clouds.iter().zip(&truth).enumerate() {
+        let s = one_thread(|| odo.process(c)).expect("odometry");
+        poses.push_str(&row(&s.world_from_sensor));
+        gt.push_str(&row(&(truth[0].inverse() * t)));
+        if s.new_keyframe {
+            keys.push_str(&format!("{i}\n"));
+        }
+        std::fs::write(
+            dir.join(format!("{i:06}.bin")),
+            slam::lidar3d::io::kitti_bin_bytes(c),
+        )
+        .expect("write sweep");
+    }
+    std::fs::write(dir.join("poses.txt"), poses).expect("write poses");
+    std::fs::write(dir.join("keyframes.txt"), keys).expect("write keyframes");
+    std::fs::write(dir.join("truth.txt"), gt).expect("write truth");
+    println!("wrote {} sweeps to {}", clouds.len(), dir.display());
+}
+
 /// The large-hall world and its waypoints.
 fn hall() -> (World3, [[f64; 2]; 4]) {
     let poly = [
