@@ -171,7 +171,7 @@ def run_rust() -> dict:
 
 
 def run_hall(py: Path) -> dict:
-    """Dumps the hall sweeps with our poses and keyframes, then runs HALL_CODE on them."""
+    """Dumps the hall sweeps with our keyframes and the true poses, then runs HALL_CODE on them."""
     import tempfile
     with tempfile.TemporaryDirectory(prefix="ganslam-hall-") as d:
         cmd = ["cargo", "test", "--release", "-p", "slam", "--test", "lidar3d_bench", "--",

@@ -263,9 +263,8 @@ fn bench_vlp16_odometry_large() {
 
 /// Writes the large-hall sweeps for `scripts/gicp_compare.py`'s per-scan small_gicp run, into
 /// `$GANSLAM_HALL_DUMP` (skips without it): `NNNNNN.bin` (raw sweeps, KITTI layout with zero
-/// intensity), `poses.txt` (our odometry, one row-major 3×4 `world_from_sensor` per scan) and
-/// `keyframes.txt` (the indices of the scans that became keyframes) and `truth.txt` (the
-/// simulator's poses relative to the first, as `poses.txt`).
+/// intensity), `keyframes.txt` (the indices of the scans where our odometry made a keyframe)
+/// and `truth.txt` (the simulator's poses relative to the first, one row-major 3×4 per scan).
 #[test]
 #[ignore]
 fn dump_hall_sweeps() {
@@ -276,18 +275,9 @@ fn dump_hall_sweeps() {
     let dir = std::path::PathBuf::from(dir);
     std::fs::create_dir_all(&dir).expect("dump folder");
     let (w, wp) = hall();
-    let truth = waypoint_trajectory(&wp, 0.8, 0.1, 0.1, 0.5f64.to_radians(), 2);
-    let clouds = simulate(
-        &w,
-        &truth,
-        &Vlp16Config {
-            seed: 1,
-            ..Default::default()
-        },
-    )
-    .expect("sim");
+    let (truth, clouds) = bench_sweeps(&w, &wp, 0.5f64.to_radians(), usize::MAX);
     let mut odo = Odometry::new(default_cfg());
-    let (mut poses, mut keys, mut gt) = (String::new(), String::new(), String::new());
+    let (mut keys, mut gt) = (String::new(), String::new());
     let row = |t: &Isometry3<f64>| {
         let m = t.to_homogeneous();
         let v: Vec<String> = (0..3)
@@ -298,7 +288,6 @@ fn dump_hall_sweeps() {
     };
     for (i, (c, t)) in clouds.iter().zip(&truth).enumerate() {
         let s = one_thread(|| odo.process(c)).expect("odometry");
-        poses.push_str(&row(&s.world_from_sensor));
         gt.push_str(&row(&(truth[0].inverse() * t)));
         if s.new_keyframe {
             keys.push_str(&format!("{i}\n"));
@@ -309,7 +298,6 @@ fn dump_hall_sweeps() {
         )
         .expect("write sweep");
     }
-    std::fs::write(dir.join("poses.txt"), poses).expect("write poses");
     std::fs::write(dir.join("keyframes.txt"), keys).expect("write keyframes");
     std::fs::write(dir.join("truth.txt"), gt).expect("write truth");
     println!("wrote {} sweeps to {}", clouds.len(), dir.display());
@@ -356,16 +344,7 @@ fn hall() -> (World3, [[f64; 2]; 4]) {
 #[ignore]
 fn micro_hall_stages() {
     let (w, wp) = hall();
-    let truth = waypoint_trajectory(&wp, 0.8, 0.1, 0.1, 0.5f64.to_radians(), 2);
-    let clouds = simulate(
-        &w,
-        &truth[..40],
-        &Vlp16Config {
-            seed: 1,
-            ..Default::default()
-        },
-    )
-    .expect("sim");
+    let (_, clouds) = bench_sweeps(&w, &wp, 0.5f64.to_radians(), 40);
     let cfg = OdometryConfig::default();
     let filtered: Vec<Vec<[f32; 3]>> = clouds
         .iter()
@@ -429,8 +408,16 @@ fn micro_hall_stages() {
     );
 }
 
-fn run_vlp16(name: &str, w: &World3, wp: &[[f64; 2]], tilt: f64, cfg: OdometryConfig) {
-    let truth = waypoint_trajectory(wp, 0.8, 0.1, 0.1, tilt, 2);
+/// The benches' drive through `wp` (sensor 0.8 m up, a pose every 0.1 m or 0.1 rad, seeded
+/// roll/pitch wobble of σ `tilt`), its first `n` poses at most, and their VLP-16 sweeps (seed 1).
+fn bench_sweeps(
+    w: &World3,
+    wp: &[[f64; 2]],
+    tilt: f64,
+    n: usize,
+) -> (Vec<Isometry3<f64>>, Vec<Vec<[f32; 3]>>) {
+    let mut truth = waypoint_trajectory(wp, 0.8, 0.1, 0.1, tilt, 2);
+    truth.truncate(n);
     let clouds = simulate(
         w,
         &truth,
@@ -440,6 +427,11 @@ fn run_vlp16(name: &str, w: &World3, wp: &[[f64; 2]], tilt: f64, cfg: OdometryCo
         },
     )
     .expect("sim");
+    (truth, clouds)
+}
+
+fn run_vlp16(name: &str, w: &World3, wp: &[[f64; 2]], tilt: f64, cfg: OdometryConfig) {
+    let (truth, clouds) = bench_sweeps(w, wp, tilt, usize::MAX);
     let (guess, s2s_on) = (cfg.s2s_guess, cfg.scan_to_scan);
     let mut odo = Odometry::new(cfg);
     let mut times = Vec::new();
