@@ -222,6 +222,13 @@ impl Simulator {
             m.clear();
             Some(m)
         };
+        self.begin_episode();
+        Ok(())
+    }
+
+    /// The part of a reset shared by [`Self::reset`] and [`Self::reset_to`], once the pose and
+    /// maps are set: empty trajectories and counters, then the first pose and scan.
+    fn begin_episode(&mut self) {
         self.traj_true.clear();
         self.traj_est.clear();
         self.events.clear();
@@ -229,7 +236,6 @@ impl Simulator {
         self.crashed = false;
         self.record();
         self.scan();
-        Ok(())
     }
 
     fn clear_error_free_map(&mut self) {
@@ -301,13 +307,7 @@ impl Simulator {
         if let Some(m) = self.err_map.as_mut() {
             m.clear();
         }
-        self.traj_true.clear();
-        self.traj_est.clear();
-        self.events.clear();
-        self.steps = 0;
-        self.crashed = false;
-        self.record();
-        self.scan();
+        self.begin_episode();
         Ok(())
     }
 
