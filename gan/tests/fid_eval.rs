@@ -223,6 +223,16 @@ fn baseline_report_on_a_crafted_dataset() {
         md.contains("| all | 3 |") && md.contains("fd_random_inception"),
         "{md}"
     );
+    // Error types and severities differ between samples; the policy does not.
+    assert!(
+        md.contains("### By error type") && md.contains("### By severity"),
+        "{md}"
+    );
+    assert!(
+        !md.contains("### By policy")
+            && md.contains("Every sample has the policy frontier (its row"),
+        "{md}"
+    );
     let grid = image::open(out.join("grid_worst.png")).unwrap();
     assert_eq!((grid.width(), grid.height()), (3 * 160 + 16, 2 * 160 + 12));
 }

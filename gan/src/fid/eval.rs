@@ -597,9 +597,25 @@ pub fn markdown(r: &EvalReport) -> String {
         if groups.is_empty() {
             continue;
         }
-        s += &format!("\n### By {title}\n\n{head}");
-        for (k, g) in groups {
-            s += &md_row(k, g);
+        // A group holding every sample would only repeat the `all` row: it is named instead.
+        let (every, some): (Vec<_>, Vec<_>) = groups.iter().partition(|(_, g)| g.n == r.overall.n);
+        if !some.is_empty() {
+            s += &format!("\n### By {title}\n\n{head}");
+            for (k, g) in &some {
+                s += &md_row(k, g);
+            }
+        }
+        if !every.is_empty() {
+            let names: Vec<&str> = every.iter().map(|(k, _)| k.as_str()).collect();
+            let (plural, rows) = if names.len() > 1 {
+                ("s", "their rows")
+            } else {
+                ("", "its row")
+            };
+            s += &format!(
+                "\nEvery sample has the {title}{plural} {} ({rows} would repeat the `all` row).\n",
+                names.join(", ")
+            );
         }
     }
     for (file, names) in &r.grids {
