@@ -286,18 +286,22 @@ fn dump_hall_sweeps() {
             .collect();
         v.join(" ") + "\n"
     };
-    for (i, (c, t)) in clouds.iter().zip(&truth).enumerate() {
-        let s = one_thread(|| odo.process(c)).expect("odometry");
-        gt.push_str(&row(&(truth[0].inverse() * t)));
-        if s.new_keyframe {
-            keys.push_str(&format!("{i}\n"));
+    let first_from_world = truth[0].inverse();
+    // One single-thread pool for the whole run, as the benches use.
+    one_thread(|| {
+        for (i, (c, t)) in clouds.iter().zip(&truth).enumerate() {
+            let s = odo.process(c).expect("odometry");
+            gt.push_str(&row(&(first_from_world * t)));
+            if s.new_keyframe {
+                keys.push_str(&format!("{i}\n"));
+            }
+            std::fs::write(
+                dir.join(format!("{i:06}.bin")),
+                slam::lidar3d::io::kitti_bin_bytes(c),
+            )
+            .expect("write sweep");
         }
-        std::fs::write(
-            dir.join(format!("{i:06}.bin")),
-            slam::lidar3d::io::kitti_bin_bytes(c),
-        )
-        .expect("write sweep");
-    }
+    });
     std::fs::write(dir.join("keyframes.txt"), keys).expect("write keyframes");
     std::fs::write(dir.join("truth.txt"), gt).expect("write truth");
     println!("wrote {} sweeps to {}", clouds.len(), dir.display());
