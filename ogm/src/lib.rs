@@ -7,14 +7,19 @@
 //! * [`Cell`]: trinary `Unknown | Free | Occupied`; [`ProbGrid`] holds occupancy probabilities
 //!   with `NaN` for never observed.
 //! * [`LogOddsGrid`]: log-odds fusion of rays (hit / miss / clamps), used by both simulator and mapper.
-//! * [`io`]: map_server PGM/PNG + YAML reading and writing; [`metrics`]: IoU, precision/recall, boundary F1.
+//! * [`shared_data`]: the path of the optional real data used by tests and benchmarks.
+//! * [`align`]: similarity registration of a clean plan onto a map of the same building.
+//! * [`io`]: map_server PGM/PNG + YAML reading and writing; [`metrics`]: IoU, precision/recall,
+//!   boundary F1 and the floor-plan scorecard.
 
+pub mod align;
 mod cell;
 mod grid;
 pub mod io;
 mod logodds;
 pub mod metrics;
 mod raycast;
+pub mod shared_data;
 
 pub use cell::{Cell, Thresholds};
 pub use grid::{Grid, GridMeta, Pose2, ProbGrid, TrinaryGrid, wrap_angle};

@@ -13,6 +13,13 @@
 //!   **Euclidean** distance between cell centres (`d ≤ tolerance`), and vice versa for recall.
 //!   Distances come from an exact Euclidean distance transform (Felzenszwalb–Huttenlocher),
 //!   O(cells), not from pairwise comparison.
+//!
+//! [`scorecard`] holds the floor-plan scorecard (wall F1 at 1 and 2 cells, false walls, leak,
+//! free recall in the input's hull) that `ganslam eval` reports per SLAM error.
+pub mod scorecard;
+
+pub use scorecard::{Scorecard, WallF1};
+
 use serde::{Deserialize, Serialize};
 
 use crate::{Cell, Grid, TrinaryGrid};
@@ -99,7 +106,11 @@ fn ratio(num: u64, den: u64, empty: bool) -> f64 {
     }
 }
 
-fn check_size<T>(what: &'static str, g: &Grid<T>, truth: &TrinaryGrid) -> Result<(), MetricsError> {
+pub(crate) fn check_size<T>(
+    what: &'static str,
+    g: &Grid<T>,
+    truth: &TrinaryGrid,
+) -> Result<(), MetricsError> {
     if g.width() != truth.width() || g.height() != truth.height() {
         return Err(MetricsError::SizeMismatch {
             what,
