@@ -46,7 +46,7 @@ enum Command {
         about = "Simulate a VLP-16 survey of a plan: a cloud folder for `map`, true poses, the plan's clean map"
     )]
     Simulate3d(cmd::simulate_3d::Args),
-    #[command(about = "Speed benchmarks: --what houseexpo")]
+    #[command(about = "Benchmarks: --what houseexpo | sim | cleaning")]
     Bench(cmd::bench::Args),
     #[command(about = "Train the CUT/QS-Attn GAN on a dataset folder (trainA/, trainB/)")]
     Train(cmd::train::Args),
@@ -56,6 +56,11 @@ enum Command {
         about = "Score a generator (or --baseline inputs): FID/fd_random_inception and IoUs vs pairedB"
     )]
     Eval(cmd::eval::Args),
+    #[command(
+        name = "eval-real",
+        about = "Score a real map (and its cleaned version) against a registered plan of the same building"
+    )]
+    EvalReal(cmd::eval_real::Args),
     #[command(about = "Train the learned exploration agent with PPO (HouseExpo's gym task)")]
     TrainAgent(cmd::train_agent::Args),
     #[command(
@@ -80,6 +85,7 @@ fn main() -> anyhow::Result<()> {
         Command::Train(a) => cmd::train::run(a),
         Command::Clean(a) => cmd::clean::run(a),
         Command::Eval(a) => cmd::eval::run(a),
+        Command::EvalReal(a) => cmd::eval_real::run(a),
         Command::TrainAgent(a) => cmd::train_agent::run(a),
         Command::EvalAgent(a) => cmd::eval_agent::run(a),
     }

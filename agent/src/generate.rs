@@ -321,6 +321,9 @@ pub struct SampleRecord {
     pub coverage: f64,
     /// Every error parameter drawn for the episode.
     pub errors: ErrorParams,
+    /// Furniture boxes placed in the plan's world (clutter); absent in older manifests.
+    #[serde(default)]
+    pub furniture: usize,
     /// Augmentation of the erroneous map (and of pairedB).
     pub augment_a: AugmentDraw,
     /// Independent augmentation of the unpaired clean map in `*B/`.
@@ -418,6 +421,7 @@ pub fn make_sample(
         crashed: ep.crashed,
         coverage: ep.coverage,
         errors: ep.errors,
+        furniture: world.furniture().len(),
         augment_a: draw_a,
         augment_b: draw_b,
         map: MapInfo {

@@ -158,7 +158,7 @@ pub struct Dataset {
     pub train_a: Vec<MapImage>,
     pub train_b: Vec<MapImage>,
     pub test_a: Vec<MapImage>,
-    /// Clean targets for `test_a`, matched by file name (testB, or pairedB).
+    /// True maps of `test_a` images (pairedB/ of the same name), where there is one.
     pub test_pairs: Vec<(usize, MapImage)>,
     /// The true map of each `train_a` image (pairedB/ of the same name), where there is one.
     pub train_pairs: Vec<Option<MapImage>>,
@@ -196,21 +196,16 @@ impl Dataset {
         let train_a = need("trainA")?;
         let train_b = need("trainB")?;
         let test_a = opt("testA")?;
-        let test_b = opt("testB")?;
         let paired_b = opt("pairedB")?;
+        // Only pairedB/ is a sample's truth: testB/ holds the same names, but each is an
+        // independent crop of the clean map (the unpaired domain), not the input's frame.
+        let by_name: std::collections::HashMap<&str, &MapImage> =
+            paired_b.iter().map(|b| (b.name.as_str(), b)).collect();
         let test_pairs = test_a
             .iter()
             .enumerate()
-            .filter_map(|(i, a)| {
-                test_b
-                    .iter()
-                    .chain(&paired_b)
-                    .find(|b| b.name == a.name)
-                    .map(|b| (i, b.clone()))
-            })
+            .filter_map(|(i, a)| by_name.get(a.name.as_str()).map(|&b| (i, b.clone())))
             .collect();
-        let by_name: std::collections::HashMap<&str, &MapImage> =
-            paired_b.iter().map(|b| (b.name.as_str(), b)).collect();
         let train_pairs = train_a
             .iter()
             .map(|a| by_name.get(a.name.as_str()).map(|&b| b.clone()))
@@ -434,7 +429,8 @@ pub fn flip(data: &[f32], size: usize, h: bool, v: bool) -> Vec<f32> {
     out
 }
 
-/// Agreement of a predicted map with its target, both rounded to trinary.
+/// Agreement of a predicted map with its target, both rounded to trinary: the plain pixel
+/// agreement, and the floor-plan scorecard judged by what the input observed.
 #[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize)]
 pub struct MapScore {
     /// Fraction of cells with the same class.
@@ -443,9 +439,42 @@ pub struct MapScore {
     pub wall_iou: f64,
     /// IoU of the free cells.
     pub free_iou: f64,
+    /// [`ogm::metrics::scorecard`] of the prediction against the target.
+    #[serde(flatten)]
+    pub card: FlatScorecard,
 }
 
-pub fn score(pred: &[f32], target: &[f32]) -> MapScore {
+/// The scorecard's headline numbers under the report keys `ganslam eval` uses.
+#[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize)]
+pub struct FlatScorecard {
+    pub wall_f1_1: f64,
+    pub wall_f1_2: f64,
+    pub false_walls: f64,
+    pub leak: f64,
+    pub free_recall_hull: f64,
+}
+
+impl FlatScorecard {
+    /// `self + k · o`, for means.
+    pub fn add_scaled(&mut self, o: &FlatScorecard, k: f64) {
+        self.wall_f1_1 += k * o.wall_f1_1;
+        self.wall_f1_2 += k * o.wall_f1_2;
+        self.false_walls += k * o.false_walls;
+        self.leak += k * o.leak;
+        self.free_recall_hull += k * o.free_recall_hull;
+    }
+}
+
+/// A square tensor image (values top row first) as a trinary grid; the scorecard is invariant
+/// to the row order, so rows are taken as they come.
+fn tensor_grid(data: &[f32]) -> Option<ogm::TrinaryGrid> {
+    let side = (data.len() as f64).sqrt().round() as usize;
+    let meta = ogm::GridMeta::new(side, side, 1.0, ogm::Pose2::default());
+    ogm::Grid::from_vec(meta, data.iter().map(|&v| Cell::from_tensor(v)).collect())
+}
+
+/// Score `pred` against `target` (same size); recall and hull fill are judged by `input`.
+pub fn score(pred: &[f32], input: &[f32], target: &[f32]) -> MapScore {
     let (mut same, mut wi, mut wu, mut fi, mut fu) = (0usize, 0usize, 0usize, 0usize, 0usize);
     for (&p, &t) in pred.iter().zip(target) {
         let (p, t) = (Cell::from_tensor(p), Cell::from_tensor(t));
@@ -458,10 +487,23 @@ pub fn score(pred: &[f32], target: &[f32]) -> MapScore {
         fu += (pf || tf) as usize;
     }
     let r = |a: usize, b: usize| if b == 0 { 1.0 } else { a as f64 / b as f64 };
+    let card = match (tensor_grid(pred), tensor_grid(input), tensor_grid(target)) {
+        (Some(p), Some(i), Some(t)) => ogm::metrics::scorecard::scorecard(&p, &i, &t)
+            .map(|c| FlatScorecard {
+                wall_f1_1: c.wall_f1_1.f1,
+                wall_f1_2: c.wall_f1_2.f1,
+                false_walls: c.false_walls,
+                leak: c.leak,
+                free_recall_hull: c.free_recall_hull,
+            })
+            .unwrap_or_default(),
+        _ => FlatScorecard::default(),
+    };
     MapScore {
         accuracy: r(same, pred.len()),
         wall_iou: r(wi, wu),
         free_iou: r(fi, fu),
+        card,
     }
 }
 

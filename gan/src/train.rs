@@ -458,12 +458,13 @@ impl Trainer {
             dst.accuracy += s.accuracy / n as f64;
             dst.wall_iou += s.wall_iou / n as f64;
             dst.free_iou += s.free_iou / n as f64;
+            dst.card.add_scaled(&s.card, 1.0 / n as f64);
         };
         for (i, tgt) in &self.data.test_pairs {
             let a = &self.data.test_a[*i].data;
             let out = self.translate(a);
-            acc(&mut rep.input, score(a, &tgt.data));
-            acc(&mut rep.output, score(&out, &tgt.data));
+            acc(&mut rep.input, score(a, a, &tgt.data));
+            acc(&mut rep.output, score(&out, a, &tgt.data));
         }
         rep.maps = n;
         rep

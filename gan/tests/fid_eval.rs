@@ -68,18 +68,25 @@ fn close(a: f64, b: f64) -> bool {
 #[test]
 fn crafted_maps_score_as_counted() {
     let truth = grid(&TRUTH);
-    let s = score(&truth, &truth, 1.0).unwrap();
+    let s = score(&truth, &truth, &truth, 1.0).unwrap();
     assert_eq!(
         s,
         Scores {
             occupied_iou: 1.0,
             free_iou: 1.0,
             boundary_f1: 1.0,
-            accuracy: 1.0
+            accuracy: 1.0,
+            wall_f1_1: 1.0,
+            wall_f1_2: 1.0,
+            wall_precision_2: 1.0,
+            wall_recall_2: 1.0,
+            false_walls: 0.0,
+            leak: 0.0,
+            free_recall_hull: 1.0,
         }
     );
     // 12 of 24 free cells seen, walls intact.
-    let s = score(&grid(&INCOMPLETE), &truth, 1.0).unwrap();
+    let s = score(&grid(&INCOMPLETE), &grid(&INCOMPLETE), &truth, 1.0).unwrap();
     assert!(close(s.free_iou, 0.5), "{s:?}");
     assert!(close(s.occupied_iou, 1.0), "{s:?}");
     assert!(close(s.accuracy, 36.0 / 48.0), "{s:?}");
@@ -88,12 +95,16 @@ fn crafted_maps_score_as_counted() {
         "walls beside unknown are no boundary: {s:?}"
     );
     // 24 true walls + 2 phantom ones; 22 of 24 free.
-    let s = score(&grid(&SPECKLE), &truth, 1.0).unwrap();
+    let s = score(&grid(&SPECKLE), &grid(&SPECKLE), &truth, 1.0).unwrap();
     assert!(close(s.occupied_iou, 24.0 / 26.0), "{s:?}");
+    assert!(
+        close(s.false_walls, 0.0),
+        "phantoms beside true walls are within 2: {s:?}"
+    );
     assert!(close(s.free_iou, 22.0 / 24.0), "{s:?}");
     assert!(close(s.accuracy, 46.0 / 48.0), "{s:?}");
     // Size mismatch is an error.
-    assert!(score(&grid(&TRUTH[..7]), &truth, 1.0).is_err());
+    assert!(score(&grid(&TRUTH[..7]), &truth, &truth, 1.0).is_err());
 }
 
 #[test]

@@ -47,7 +47,9 @@ fn write_dataset(root: &Path) {
         } else {
             ("testA", "testB")
         };
-        for (dir, img) in [(split.0, &a), (split.1, &b)] {
+        // The held-out map's truth in its own frame (validation scores against pairedB only).
+        let paired = (i >= 4).then_some(("pairedB", &b));
+        for (dir, img) in [(split.0, &a), (split.1, &b)].into_iter().chain(paired) {
             let p = root.join(dir);
             std::fs::create_dir_all(&p).unwrap();
             std::fs::write(p.join(format!("m{i}.png")), encode_png(S, S, img).unwrap()).unwrap();
@@ -198,6 +200,29 @@ fn write_paired_dataset(root: &Path) {
             std::fs::copy(&e, p.join(e.file_name().unwrap())).unwrap();
         }
     }
+}
+
+#[test]
+fn validation_scores_held_out_maps_against_their_paired_truth() {
+    let _guard = lock();
+    let dir = tempfile::tempdir().unwrap();
+    write_dataset(dir.path());
+    // testB/ holds an independent crop under the same name: it must not be taken as the truth.
+    let elsewhere = room(2, 2, 12, 12);
+    std::fs::write(
+        dir.path().join("testB/m4.png"),
+        encode_png(S, S, &elsewhere).unwrap(),
+    )
+    .unwrap();
+    let data = Dataset::open(dir.path(), S).unwrap();
+    assert_eq!(data.test_pairs.len(), 1);
+    assert_eq!(data.test_pairs[0].1.data, room(4, 12, 28, 19));
+    // Untrained: the input, the damaged truth, still shares most of its walls with it.
+    let ev = Trainer::new(tiny(), data, dev()).unwrap().evaluate();
+    assert_eq!(ev.maps, 1);
+    assert!(ev.input.card.wall_f1_2 > 0.5, "{:?}", ev.input);
+    assert!(ev.input.wall_iou > 0.2, "{:?}", ev.input);
+    assert!(ev.input.card.false_walls < 0.5, "{:?}", ev.input);
 }
 
 #[test]

@@ -18,6 +18,10 @@ pub enum What {
     Houseexpo,
     /// Simulator: scans/s and steps/s per preset, 1 and 2 threads (--input: a plan folder; default the 45 sample plans).
     Sim,
+    /// Cleaning scorecard: every single-error set and the two headline sets generated from
+    /// --limit test-split plans of --input (default 20), --model evaluated on each; table and
+    /// picture grid written to --out.
+    Cleaning,
 }
 
 #[derive(clap::Args)]
@@ -37,12 +41,29 @@ pub struct Args {
     /// Print at most this many failures (sorted).
     #[arg(long, default_value_t = 20)]
     show_invalid: usize,
+    /// Generator weights (cleaning).
+    #[arg(long, default_value = "models/cpu-small/generator.bpk")]
+    model: PathBuf,
+    /// Datasets of the cleaning sets (generated once, resumed after).
+    #[arg(long, default_value = "target/bench-cleaning")]
+    work: PathBuf,
+    /// Where the cleaning table and picture go.
+    #[arg(long, default_value = "docs/benchmarks")]
+    out: PathBuf,
 }
 
 pub fn run(args: Args) -> anyhow::Result<()> {
     match args.what {
         What::Houseexpo => houseexpo(&args),
         What::Sim => super::bench_sim::run(&args.input, args.limit),
+        What::Cleaning => super::bench_cleaning::run(&super::bench_cleaning::CleaningBench {
+            plans: &args.input,
+            limit: args.limit.unwrap_or(20),
+            model: &args.model,
+            configs: std::path::Path::new("configs/generate"),
+            work: &args.work,
+            out: &args.out,
+        }),
     }
 }
 

@@ -1,10 +1,12 @@
 //! One module per subcommand: each has `Args` (clap) and `run(args) -> anyhow::Result<()>`.
 pub mod bench;
+pub mod bench_cleaning;
 pub mod bench_sim;
 pub mod clean;
 pub mod demo;
 pub mod eval;
 pub mod eval_agent;
+pub mod eval_real;
 pub mod eval_slam;
 pub mod generate;
 pub mod info;

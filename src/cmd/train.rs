@@ -103,9 +103,22 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         );
     }
     if ev.maps > 0 {
+        let (i, o) = (&ev.input.card, &ev.output.card);
         eprintln!(
-            "held-out ({} maps): accuracy {:.4} → {:.4}, wall IoU {:.4} → {:.4} (input → output)",
-            ev.maps, ev.input.accuracy, ev.output.accuracy, ev.input.wall_iou, ev.output.wall_iou
+            "held-out ({} maps against pairedB, input → output): wall F1 @2 {:.3} → {:.3}, \
+             false walls {:.3} → {:.3}, leak {:.3} → {:.3}, free recall (hull) {:.3} → {:.3}, \
+             wall IoU {:.3} → {:.3}",
+            ev.maps,
+            i.wall_f1_2,
+            o.wall_f1_2,
+            i.false_walls,
+            o.false_walls,
+            i.leak,
+            o.leak,
+            i.free_recall_hull,
+            o.free_recall_hull,
+            ev.input.wall_iou,
+            ev.output.wall_iou
         );
     }
     eprintln!("generator: {}", args.out.join("generator.bpk").display());

@@ -66,6 +66,16 @@ pub fn error_types(errors: &Value, coverage: Option<f64>) -> Vec<&'static str> {
     t
 }
 
+/// [`error_types`] of a manifest line, plus `clutter` when furniture was placed in its world.
+pub fn record_error_types(record: &Value, coverage: Option<f64>) -> Vec<&'static str> {
+    let mut t = error_types(record.get("errors").unwrap_or(&Value::Null), coverage);
+    if record.get("furniture").and_then(Value::as_u64).unwrap_or(0) > 0 {
+        t.retain(|&k| k != "error_free");
+        t.push("clutter");
+    }
+    t
+}
+
 fn split_dir(data: &Path, split: &str, domain: &str) -> PathBuf {
     data.join(format!("{split}{domain}"))
 }
@@ -129,7 +139,7 @@ fn from_manifest(data: &Path, manifest: &Path, split: &str) -> Result<Vec<Sample
             policy: s("policy").map(str::to_string),
             severity: v.get("severity").and_then(Value::as_f64),
             coverage,
-            error_types: error_types(v.get("errors").unwrap_or(&Value::Null), coverage),
+            error_types: record_error_types(&v, coverage),
             resolution: v
                 .pointer("/map/resolution_m")
                 .and_then(Value::as_f64)

@@ -6,6 +6,7 @@ use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
 use ogm::io::{MapParams, load_image_as_map, write_atomic};
+use ogm::metrics::scorecard::scorecard;
 use ogm::metrics::{MetricsOptions, compare, known_mask};
 use ogm::{Cell, TrinaryGrid};
 use rand::SeedableRng;
@@ -75,39 +76,120 @@ impl Default for EvalOptions {
     }
 }
 
-/// The pixel metrics of one map against its truth (cells the truth knows).
+/// The metrics of one map against its truth: the pixel metrics over the cells the truth knows
+/// (occupied/free IoU, wall boundary F1 at the eval's tolerance, accuracy), comparable with
+/// earlier reports, and the floor-plan scorecard ([`ogm::metrics::scorecard`]).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
 pub struct Scores {
     pub occupied_iou: f64,
     pub free_iou: f64,
     pub boundary_f1: f64,
     pub accuracy: f64,
+    pub wall_f1_1: f64,
+    pub wall_f1_2: f64,
+    pub wall_precision_2: f64,
+    pub wall_recall_2: f64,
+    pub false_walls: f64,
+    pub leak: f64,
+    pub free_recall_hull: f64,
 }
 
 impl Scores {
-    fn sub(&self, o: &Scores) -> Scores {
+    fn fields(&self) -> [f64; 11] {
+        [
+            self.occupied_iou,
+            self.free_iou,
+            self.boundary_f1,
+            self.accuracy,
+            self.wall_f1_1,
+            self.wall_f1_2,
+            self.wall_precision_2,
+            self.wall_recall_2,
+            self.false_walls,
+            self.leak,
+            self.free_recall_hull,
+        ]
+    }
+    fn from_fields(f: [f64; 11]) -> Scores {
+        let [
+            occupied_iou,
+            free_iou,
+            boundary_f1,
+            accuracy,
+            wall_f1_1,
+            wall_f1_2,
+            wall_precision_2,
+            wall_recall_2,
+            false_walls,
+            leak,
+            free_recall_hull,
+        ] = f;
         Scores {
-            occupied_iou: self.occupied_iou - o.occupied_iou,
-            free_iou: self.free_iou - o.free_iou,
-            boundary_f1: self.boundary_f1 - o.boundary_f1,
-            accuracy: self.accuracy - o.accuracy,
+            occupied_iou,
+            free_iou,
+            boundary_f1,
+            accuracy,
+            wall_f1_1,
+            wall_f1_2,
+            wall_precision_2,
+            wall_recall_2,
+            false_walls,
+            leak,
+            free_recall_hull,
         }
+    }
+    fn zip(&self, o: &Scores, f: impl Fn(f64, f64) -> f64) -> Scores {
+        let (a, b) = (self.fields(), o.fields());
+        Scores::from_fields(std::array::from_fn(|i| f(a[i], b[i])))
+    }
+    /// A score by its report key (the scorecard's and the pixel metrics' names).
+    pub fn get(&self, key: &str) -> Option<f64> {
+        let keys = [
+            "occupied_iou",
+            "free_iou",
+            "boundary_f1",
+            "accuracy",
+            "wall_f1_1",
+            "wall_f1_2",
+            "wall_precision_2",
+            "wall_recall_2",
+            "false_walls",
+            "leak",
+            "free_recall_hull",
+        ];
+        keys.iter()
+            .position(|k| *k == key)
+            .map(|i| self.fields()[i])
     }
 }
 
-/// [`ogm::metrics::compare`] over the cells the truth knows.
-pub fn score(pred: &TrinaryGrid, truth: &TrinaryGrid, tol: f64) -> Result<Scores, FidError> {
+/// Score `pred` against `truth`: the pixel metrics over the cells the truth knows, and the
+/// scorecard, whose recall and hull are judged by what `input` observed.
+pub fn score(
+    pred: &TrinaryGrid,
+    input: &TrinaryGrid,
+    truth: &TrinaryGrid,
+    tol: f64,
+) -> Result<Scores, FidError> {
     let mask = known_mask(truth);
     let opts = MetricsOptions {
         boundary_tolerance_cells: tol,
     };
-    let m =
-        compare(pred, truth, Some(&mask), &opts).map_err(|e| FidError::Dataset(e.to_string()))?;
+    let bad = |e: ogm::metrics::MetricsError| FidError::Dataset(e.to_string());
+    let m = compare(pred, truth, Some(&mask), &opts).map_err(bad)?;
+    let c = scorecard(pred, input, truth).map_err(bad)?;
     Ok(Scores {
         occupied_iou: m.occupied.iou,
         free_iou: m.free.iou,
         boundary_f1: m.boundary.f1,
         accuracy: m.accuracy,
+        wall_f1_1: c.wall_f1_1.f1,
+        wall_f1_2: c.wall_f1_2.f1,
+        wall_precision_2: c.wall_f1_2.precision,
+        wall_recall_2: c.wall_f1_2.recall,
+        false_walls: c.false_walls,
+        leak: c.leak,
+        free_recall_hull: c.free_recall_hull,
     })
 }
 
@@ -136,28 +218,19 @@ pub fn summarize<'a>(results: impl IntoIterator<Item = &'a SampleResult>) -> Opt
     let (mut n, mut i, mut o) = (0usize, Scores::default(), Scores::default());
     for r in results {
         n += 1;
-        for (acc, s) in [(&mut i, &r.input), (&mut o, &r.output)] {
-            acc.occupied_iou += s.occupied_iou;
-            acc.free_iou += s.free_iou;
-            acc.boundary_f1 += s.boundary_f1;
-            acc.accuracy += s.accuracy;
-        }
+        i = i.zip(&r.input, |a, b| a + b);
+        o = o.zip(&r.output, |a, b| a + b);
     }
     if n == 0 {
         return None;
     }
-    let mean = |s: Scores| Scores {
-        occupied_iou: s.occupied_iou / n as f64,
-        free_iou: s.free_iou / n as f64,
-        boundary_f1: s.boundary_f1 / n as f64,
-        accuracy: s.accuracy / n as f64,
-    };
+    let mean = |s: Scores| s.zip(&s, |a, _| a / n as f64);
     let (input, output) = (mean(i), mean(o));
     Some(GroupSummary {
         n,
         input,
         output,
-        delta: output.sub(&input),
+        delta: output.zip(&input, |a, b| a - b),
     })
 }
 
@@ -343,11 +416,12 @@ pub fn run_eval(
             ));
         }
         let output = subject.apply(&input);
-        let in_scores = score(&input, &truth, tol).map_err(|e| FidError::file(&s.input, e))?;
+        let in_scores =
+            score(&input, &input, &truth, tol).map_err(|e| FidError::file(&s.input, e))?;
         let out_scores = if baseline {
             in_scores
         } else {
-            score(&output, &truth, tol).map_err(|e| FidError::file(&s.input, e))?
+            score(&output, &input, &truth, tol).map_err(|e| FidError::file(&s.input, e))?
         };
         if let Some(f) = in_feats.as_mut() {
             f.push(load_gray(&s.input)?)?;
@@ -532,6 +606,11 @@ pub fn grid_image(rows: &[[TrinaryGrid; 3]], tile: usize) -> (usize, usize, Vec<
     (w, h, px)
 }
 
+/// Write grey pixels (top row first) as an 8-bit PNG, atomically.
+pub fn save_gray_png(path: &Path, w: usize, h: usize, px: Vec<u8>) -> Result<(), FidError> {
+    write(path, &encode_png(w, h, px, path)?)
+}
+
 /// Write a grid as an 8-bit grey PNG in the map_saver palette (top row first), atomically.
 pub fn save_png(path: &Path, g: &TrinaryGrid) -> Result<(), FidError> {
     write(
@@ -556,6 +635,73 @@ fn md_row(label: &str, g: &GroupSummary) -> String {
         f(g.output.boundary_f1),
         d(g.delta.boundary_f1),
     )
+}
+
+const PIXEL_HEAD: &str = "| group | n | occ IoU in | occ IoU out | Δ | free IoU in | free IoU out | Δ | wall F1 in | wall F1 out | Δ |\n\
+                          |---|---|---|---|---|---|---|---|---|---|---|\n";
+const CARD_HEAD: &str = "| group | n | wall F1 @1 | wall F1 @2 | false walls | leak | free recall (hull) |\n\
+                         |---|---|---|---|---|---|---|\n";
+
+/// The scorecard's keys, in [`CARD_HEAD`]'s column order.
+pub const CARD_KEYS: [&str; 5] = [
+    "wall_f1_1",
+    "wall_f1_2",
+    "false_walls",
+    "leak",
+    "free_recall_hull",
+];
+
+fn card_row(label: &str, g: &GroupSummary) -> String {
+    let cells: Vec<String> = CARD_KEYS
+        .iter()
+        .map(|k| {
+            let (i, o) = (g.input.get(k), g.output.get(k));
+            format!(
+                "{:.3} → {:.3}",
+                i.unwrap_or(f64::NAN),
+                o.unwrap_or(f64::NAN)
+            )
+        })
+        .collect();
+    format!("| {label} | {} | {} |\n", g.n, cells.join(" | "))
+}
+
+/// The `all` row, then one table per grouping (error type, severity, policy) with more than
+/// one group; a group holding every sample is named in a line instead (`notes`).
+fn grouped_tables(
+    r: &EvalReport,
+    head: &str,
+    row: &dyn Fn(&str, &GroupSummary) -> String,
+    notes: bool,
+) -> String {
+    let mut s = format!("{head}{}", row("all", &r.overall));
+    for (title, groups) in [
+        ("error type", &r.by_error_type),
+        ("severity", &r.by_severity),
+        ("policy", &r.by_policy),
+    ] {
+        // A group holding every sample would only repeat the `all` row: it is named instead.
+        let (every, some): (Vec<_>, Vec<_>) = groups.iter().partition(|(_, g)| g.n == r.overall.n);
+        if !some.is_empty() {
+            s += &format!("\n### By {title}\n\n{head}");
+            for (k, g) in &some {
+                s += &row(k, g);
+            }
+        }
+        if notes && !every.is_empty() {
+            let names: Vec<&str> = every.iter().map(|(k, _)| k.as_str()).collect();
+            let (plural, rows) = if names.len() > 1 {
+                ("s", "their rows")
+            } else {
+                ("", "its row")
+            };
+            s += &format!(
+                "\nEvery sample has the {title}{plural} {} ({rows} would repeat the `all` row).\n",
+                names.join(", ")
+            );
+        }
+    }
+    s
 }
 
 /// The report's tables as Markdown.
@@ -584,40 +730,13 @@ pub fn markdown(r: &EvalReport) -> String {
                   each other.\n\n";
         }
     }
-    let head = "| group | n | occ IoU in | occ IoU out | Δ | free IoU in | free IoU out | Δ | wall F1 in | wall F1 out | Δ |\n\
-                |---|---|---|---|---|---|---|---|---|---|---|\n";
-    s += "## Paired metrics (mean over samples)\n\n";
-    s += head;
-    s += &md_row("all", &r.overall);
-    for (title, groups) in [
-        ("error type", &r.by_error_type),
-        ("severity", &r.by_severity),
-        ("policy", &r.by_policy),
-    ] {
-        if groups.is_empty() {
-            continue;
-        }
-        // A group holding every sample would only repeat the `all` row: it is named instead.
-        let (every, some): (Vec<_>, Vec<_>) = groups.iter().partition(|(_, g)| g.n == r.overall.n);
-        if !some.is_empty() {
-            s += &format!("\n### By {title}\n\n{head}");
-            for (k, g) in &some {
-                s += &md_row(k, g);
-            }
-        }
-        if !every.is_empty() {
-            let names: Vec<&str> = every.iter().map(|(k, _)| k.as_str()).collect();
-            let (plural, rows) = if names.len() > 1 {
-                ("s", "their rows")
-            } else {
-                ("", "its row")
-            };
-            s += &format!(
-                "\nEvery sample has the {title}{plural} {} ({rows} would repeat the `all` row).\n",
-                names.join(", ")
-            );
-        }
-    }
+    s += "## Floor-plan scorecard (mean over samples, input → output)\n\n\
+          Wall F1 within 1 and 2 cells (recall over true walls near what the input observed), \
+          false walls (occupied cells > 2 cells from a true wall), leak (free cells > 2 cells \
+          from the true free space), free recall inside the hull of the input's known cells.\n\n";
+    s += &grouped_tables(r, CARD_HEAD, &card_row, true);
+    s += "\n## Paired metrics (mean over samples)\n\n";
+    s += &grouped_tables(r, PIXEL_HEAD, &md_row, false);
     for (file, names) in &r.grids {
         s += &format!(
             "\n## {file}\n\nColumns: input, output, ground truth. Rows: {}.\n\n![{file}]({file})\n",

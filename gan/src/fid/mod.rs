@@ -7,10 +7,14 @@
 //!   (`fd_random_inception` when no checkpoint is given; never called FID).
 //! * [`dataset`], [`eval`]: the paired test set and `ganslam eval` (pixel metrics against
 //!   `pairedB/` with `ogm::metrics`, report and PNG grids).
+//! * [`real`]: `ganslam eval-real`, a real map scored against a registered plan.
+//! * [`sets`]: the scorecard's benchmark sets (one per SLAM error) and their table.
 pub mod dataset;
 pub mod eval;
 pub mod frechet;
 pub mod inception;
+pub mod real;
+pub mod sets;
 pub mod weights;
 
 use std::path::Path;
