@@ -1,0 +1,300 @@
+//! Room segmentation and door openings on the free mask.
+//!
+//! Morphological segmentation as ipa_room_segmentation does it, on a distance transform instead
+//! of repeated erosions (eroding by r cells keeps the cells farther than r from any non-free
+//! cell): raise r one cell at a time and follow how the eroded free space falls apart; each
+//! part that shrinks away without splitting into two large parts is a room. Rooms then
+//! grow back over the free space breadth first, and free space reached by no room becomes a room
+//! of its own when large enough. Doors are the stretches where two rooms meet.
+
+use crate::walls::neighbours4;
+
+/// Room segmentation parameters, in m².
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RoomParams {
+    /// Smallest eroded area that counts as a room (ipa_room_segmentation's lower bound).
+    pub min_area_m2: f64,
+}
+
+/// Chamfer 3-4 distance to the nearest non-free cell (or the grid's edge), in thirds of a cell.
+pub fn distance_transform(mask: &[u32], w: usize, h: usize) -> Vec<u32> {
+    const INF: u32 = u32::MAX / 2;
+    let mut d: Vec<u32> = mask.iter().map(|&m| if m != 0 { INF } else { 0 }).collect();
+    let at = |d: &[u32], x: i64, y: i64| -> u32 {
+        if x < 0 || y < 0 || x >= w as i64 || y >= h as i64 {
+            0
+        } else {
+            d[y as usize * w + x as usize]
+        }
+    };
+    for y in 0..h as i64 {
+        for x in 0..w as i64 {
+            let i = y as usize * w + x as usize;
+            if d[i] == 0 {
+                continue;
+            }
+            let v = (at(&d, x - 1, y) + 3)
+                .min(at(&d, x, y - 1) + 3)
+                .min(at(&d, x - 1, y - 1) + 4)
+                .min(at(&d, x + 1, y - 1) + 4);
+            d[i] = d[i].min(v);
+        }
+    }
+    for y in (0..h as i64).rev() {
+        for x in (0..w as i64).rev() {
+            let i = y as usize * w + x as usize;
+            if d[i] == 0 {
+                continue;
+            }
+            let v = (at(&d, x + 1, y) + 3)
+                .min(at(&d, x, y + 1) + 3)
+                .min(at(&d, x + 1, y + 1) + 4)
+                .min(at(&d, x - 1, y + 1) + 4);
+            d[i] = d[i].min(v);
+        }
+    }
+    d
+}
+
+/// A room label per cell (0: not free, or in no room), and the number of rooms.
+///
+/// The eroded components form a tree as r grows; its leaves of at least `min_area_m2` are the
+/// rooms (a component that splits into two large parts is not a room yet; one that only shrinks
+/// below the minimum is). This separates small rooms that a fixed upper area bound would
+/// record together.
+pub fn segment(mask: &[u32], w: usize, h: usize, res: f64, p: &RoomParams) -> (Vec<u32>, u32) {
+    let dist = distance_transform(mask, w, h);
+    let min_cells = ((p.min_area_m2 / (res * res)).ceil() as usize).max(1);
+    let mut room = vec![0u32; mask.len()];
+    let mut rooms = 0u32;
+    let mut cand: Vec<usize> = (0..mask.len()).filter(|&i| mask[i] != 0).collect();
+    // Component of each cell at the previous level (u32::MAX: none), with its cells and whether
+    // it has a large child at the current level.
+    let mut prev_of = vec![u32::MAX; mask.len()];
+    let mut prev: Vec<Vec<usize>> = Vec::new();
+    let mut cur_of = vec![u32::MAX; mask.len()];
+    let mut stack = Vec::new();
+    let mut r = 0u32;
+    loop {
+        cand.retain(|&i| dist[i] > 3 * r && room[i] == 0);
+        let mut cur: Vec<Vec<usize>> = Vec::new();
+        let mut big_child = vec![false; prev.len()];
+        for &s in &cand {
+            if cur_of[s] != u32::MAX {
+                continue;
+            }
+            let id = cur.len() as u32;
+            let mut comp = Vec::new();
+            cur_of[s] = id;
+            stack.push(s);
+            while let Some(i) = stack.pop() {
+                comp.push(i);
+                for j in neighbours4(i % w, i / w, w, h).into_iter().flatten() {
+                    if cur_of[j] == u32::MAX && room[j] == 0 && dist[j] > 3 * r {
+                        cur_of[j] = id;
+                        stack.push(j);
+                    }
+                }
+            }
+            if comp.len() >= min_cells && prev_of[s] != u32::MAX {
+                big_child[prev_of[s] as usize] = true;
+            }
+            cur.push(comp);
+        }
+        for (k, comp) in prev.iter().enumerate() {
+            if comp.len() >= min_cells && !big_child[k] {
+                rooms += 1;
+                for &i in comp {
+                    room[i] = rooms;
+                }
+            }
+        }
+        for comp in &prev {
+            for &i in comp {
+                prev_of[i] = u32::MAX;
+            }
+        }
+        for (k, comp) in cur.iter().enumerate() {
+            for &i in comp {
+                prev_of[i] = k as u32;
+                cur_of[i] = u32::MAX;
+            }
+        }
+        if cur.is_empty() {
+            break;
+        }
+        prev = cur;
+        r += 1;
+    }
+    grow(mask, w, h, &mut room);
+    rooms = leftover_rooms(mask, w, h, &mut room, rooms, min_cells);
+    (room, rooms)
+}
+
+/// Breadth-first growth of the room seeds over the free mask (4-connected).
+fn grow(mask: &[u32], w: usize, h: usize, room: &mut [u32]) {
+    let mut queue: std::collections::VecDeque<usize> =
+        (0..room.len()).filter(|&i| room[i] != 0).collect();
+    while let Some(i) = queue.pop_front() {
+        for j in neighbours4(i % w, i / w, w, h).into_iter().flatten() {
+            if mask[j] != 0 && room[j] == 0 {
+                room[j] = room[i];
+                queue.push_back(j);
+            }
+        }
+    }
+}
+
+/// Free components no room reached become rooms when they hold at least `min_cells`.
+fn leftover_rooms(
+    mask: &[u32],
+    w: usize,
+    h: usize,
+    room: &mut [u32],
+    mut rooms: u32,
+    min_cells: usize,
+) -> u32 {
+    let rest: Vec<bool> = (0..mask.len())
+        .map(|i| mask[i] != 0 && room[i] == 0)
+        .collect();
+    let (labels, sizes, _) = crate::walls::components(&rest, w, h);
+    let mut new_id = vec![0u32; sizes.len()];
+    for (l, &n) in sizes.iter().enumerate().skip(1) {
+        if n >= min_cells.max(1) {
+            rooms += 1;
+            new_id[l] = rooms;
+        }
+    }
+    for (i, &l) in labels.iter().enumerate() {
+        if l != 0 {
+            room[i] = new_id[l as usize];
+        }
+    }
+    rooms
+}
+
+/// A door opening between two rooms, in cell units.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Opening {
+    pub a: [f64; 2],
+    pub b: [f64; 2],
+    pub rooms: (u32, u32),
+}
+
+/// Where two rooms meet: the unit edges between their cells, grouped per pair of rooms into
+/// connected stretches, each spanned by a segment along its principal axis.
+pub fn openings(room: &[u32], w: usize, h: usize) -> Vec<Opening> {
+    // Edge midpoints between cells of different rooms, keyed by the (smaller, larger) pair.
+    let mut by_pair: std::collections::BTreeMap<(u32, u32), Vec<[f64; 2]>> = Default::default();
+    for y in 0..h {
+        for x in 0..w {
+            let a = room[y * w + x];
+            if a == 0 {
+                continue;
+            }
+            let right =
+                (x + 1 < w).then(|| (room[y * w + x + 1], [x as f64 + 1.0, y as f64 + 0.5]));
+            let up = (y + 1 < h).then(|| (room[(y + 1) * w + x], [x as f64 + 0.5, y as f64 + 1.0]));
+            for (b, m) in [right, up].into_iter().flatten() {
+                if b != 0 && b != a {
+                    by_pair.entry((a.min(b), a.max(b))).or_default().push(m);
+                }
+            }
+        }
+    }
+    let mut out = Vec::new();
+    for (pair, pts) in by_pair {
+        for group in cluster(&pts, 1.5) {
+            if let Some((a, b)) = span(&group) {
+                out.push(Opening { a, b, rooms: pair });
+            }
+        }
+    }
+    out
+}
+
+/// Single-linkage clusters of points within `eps` (the point sets here are short).
+fn cluster(pts: &[[f64; 2]], eps: f64) -> Vec<Vec<[f64; 2]>> {
+    let mut group = vec![usize::MAX; pts.len()];
+    let mut out = Vec::new();
+    for s in 0..pts.len() {
+        if group[s] != usize::MAX {
+            continue;
+        }
+        let id = out.len();
+        let mut members = vec![s];
+        group[s] = id;
+        let mut k = 0;
+        while k < members.len() {
+            let p = pts[members[k]];
+            for j in 0..pts.len() {
+                if group[j] == usize::MAX && crate::segments::dist(p, pts[j]) <= eps {
+                    group[j] = id;
+                    members.push(j);
+                }
+            }
+            k += 1;
+        }
+        out.push(members.into_iter().map(|i| pts[i]).collect());
+    }
+    out
+}
+
+/// The segment spanning points along their principal axis, extended half a cell each way.
+fn span(pts: &[[f64; 2]]) -> Option<([f64; 2], [f64; 2])> {
+    let n = pts.len() as f64;
+    if pts.is_empty() {
+        return None;
+    }
+    let (cx, cy) = (
+        pts.iter().map(|p| p[0]).sum::<f64>() / n,
+        pts.iter().map(|p| p[1]).sum::<f64>() / n,
+    );
+    let (mut xx, mut yy, mut xy) = (0.0, 0.0, 0.0);
+    for p in pts {
+        let (dx, dy) = (p[0] - cx, p[1] - cy);
+        xx += dx * dx;
+        yy += dy * dy;
+        xy += dx * dy;
+    }
+    let th = 0.5 * (2.0 * xy).atan2(xx - yy);
+    let d = [th.cos(), th.sin()];
+    let ts = pts.iter().map(|p| (p[0] - cx) * d[0] + (p[1] - cy) * d[1]);
+    let (lo, hi) = ts.fold((f64::MAX, f64::MIN), |(lo, hi), t| (lo.min(t), hi.max(t)));
+    let (lo, hi) = (lo - 0.5, hi + 0.5);
+    Some((
+        [cx + lo * d[0], cy + lo * d[1]],
+        [cx + hi * d[0], cy + hi * d[1]],
+    ))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Two 40 × 40 rooms joined by a 16-cell doorway in a 2-cell wall.
+    fn two_rooms() -> (Vec<u32>, usize, usize) {
+        let (w, h) = (84, 42);
+        let mut m = vec![0u32; w * h];
+        for y in 1..41 {
+            for x in 1..83 {
+                let wall = (41..43).contains(&x) && !(13..29).contains(&y);
+                m[y * w + x] = u32::from(!wall);
+            }
+        }
+        (m, w, h)
+    }
+
+    #[test]
+    fn doorway_splits_two_rooms_with_one_opening() {
+        let (m, w, h) = two_rooms();
+        let p = RoomParams { min_area_m2: 0.5 };
+        let (room, n) = segment(&m, w, h, 0.05, &p);
+        assert_eq!(n, 2);
+        assert_ne!(room[20 * w + 10], room[20 * w + 70]);
+        let doors = openings(&room, w, h);
+        assert_eq!(doors.len(), 1);
+        let len = crate::segments::dist(doors[0].a, doors[0].b);
+        assert!((len - 16.0).abs() <= 2.0, "door {len} cells");
+    }
+}
