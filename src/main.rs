@@ -62,6 +62,10 @@ enum Command {
         about = "Mean coverage ± std of exploration policies (random, frontier, learned:PATH)"
     )]
     EvalAgent(cmd::eval_agent::Args),
+    #[command(
+        about = "Vector floor plan of a map: plan.geojson, plan.svg, plan.dxf (walls, rooms, doors); --score against a true polygon"
+    )]
+    Vectorize(cmd::vectorize::Args),
 }
 
 fn main() -> anyhow::Result<()> {
@@ -82,5 +86,6 @@ fn main() -> anyhow::Result<()> {
         Command::Eval(a) => cmd::eval::run(a),
         Command::TrainAgent(a) => cmd::train_agent::run(a),
         Command::EvalAgent(a) => cmd::eval_agent::run(a),
+        Command::Vectorize(a) => cmd::vectorize::run(a),
     }
 }

@@ -8,6 +8,7 @@
 //! DATASET/trainB/<plan>_aNN.png   clean map of the same plan, independently augmented (domain Y)
 //! DATASET/testA/, testB/          the same for test plans
 //! DATASET/pairedB/<plan>_aNN.png  clean map in the frame of the erroneous sample (pixel metrics)
+//! DATASET/pairedB_poly/<plan>_aNN.geojson  the plan's true polygon in that frame (vector scores)
 //! DATASET/manifest.jsonl          one line per sample, sorted by name at the end of a run
 //! DATASET/dataset.json            the resolved config (a resumed run must use the same one)
 //! DATASET/summary.json            pairs, mean coverage per policy, failures
@@ -356,6 +357,27 @@ pub fn encode_png(grid: &TrinaryGrid) -> Result<Vec<u8>, AgentError> {
     Ok(out)
 }
 
+/// Where a sample's true free-space polygon goes: `pairedB_poly/<plan>_aNN.geojson`.
+pub fn truth_path(name: &str) -> String {
+    let stem = name.strip_suffix(".png").unwrap_or(name);
+    format!("pairedB_poly/{stem}.geojson")
+}
+
+/// The plan's polygon in the frame of the sample's pairedB image (metres from its lower-left
+/// corner at the image's own resolution), cut to the image: the truth for vector scores.
+fn truth_geojson(plan: &Plan, paired: &TrinaryGrid) -> String {
+    let m = paired.meta();
+    let boxes: Vec<[f64; 4]> = plan.room_category.values().flatten().copied().collect();
+    let truth = floorplan::truth::in_window(
+        &plan.verts,
+        &boxes,
+        &m.origin,
+        m.width as f64 * m.resolution,
+        m.height as f64 * m.resolution,
+    );
+    floorplan::truth::to_geojson(&truth, &plan.id, m.resolution)
+}
+
 fn write(dir: &Path, rel: &str, bytes: &[u8]) -> Result<(), AgentError> {
     let path = dir.join(rel);
     ogm::io::write_atomic(&path, bytes).map_err(|source| AgentError::Io { path, source })
@@ -404,6 +426,7 @@ pub fn make_sample(
     write(out, &files.a, &encode_png(&a)?)?;
     write(out, &files.b, &encode_png(&b)?)?;
     write(out, &files.paired_b, &encode_png(&paired)?)?;
+    write(out, &truth_path(&name), truth_geojson(&job.plan, &paired).as_bytes())?;
     Ok(SampleRecord {
         name,
         split: job.split,

@@ -13,6 +13,7 @@
 //! * [`score`]: polygon IoU, wall-segment F1, corner F1 and room-count error against a true
 //!   polygon; [`truth`]: a HouseExpo plan polygon moved into a sample's frame, stored as GeoJSON.
 
+mod dataset;
 mod error;
 pub mod export;
 mod plan;
@@ -23,6 +24,7 @@ pub mod segments;
 pub mod truth;
 pub mod walls;
 
+pub use dataset::{DatasetScores, SourceSummary, score_dataset};
 pub use error::VectorError;
 pub use plan::{Door, Room, VectorOptions, VectorPlan, Wall, vectorize};
 pub use run::{load_grid, vectorize_to_dir};

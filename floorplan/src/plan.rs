@@ -24,6 +24,11 @@ pub struct VectorOptions {
     pub gap_close_m: f64,
     /// Smallest eroded area that counts as a room.
     pub room_min_area_m2: f64,
+    /// Where the wall surface lies relative to the edge between a free and a non-free cell, in
+    /// cells, positive into the non-free cell. 0 (default) suits maps sampled at cell centres;
+    /// −0.5 suits HouseExpo's rasters, whose cells on the polygon's boundary are free
+    /// ([`VectorOptions::houseexpo`]); +0.5 suits SLAM maps whose hit cells hold the surface.
+    pub boundary_offset_cells: f64,
 }
 
 impl Default for VectorOptions {
@@ -31,18 +36,34 @@ impl Default for VectorOptions {
         VectorOptions {
             min_free_area_m2: 0.1,
             max_hole_area_m2: 0.05,
-            simplify_cells: 1.5,
+            simplify_cells: 0.75,
             snap_deg: 6.0,
             merge_deg: 4.0,
             gap_close_m: 0.3,
             room_min_area_m2: 0.5,
+            boundary_offset_cells: 0.0,
         }
     }
 }
 
 impl VectorOptions {
+    /// For maps drawn by HouseExpo's rule (the simulator's clean maps and what a generator
+    /// trained on them draws): the boundary runs through the centres of the outermost free
+    /// cells.
+    pub fn houseexpo() -> Self {
+        VectorOptions {
+            boundary_offset_cells: -0.5,
+            ..VectorOptions::default()
+        }
+    }
+
     fn validate(&self) -> Result<(), VectorError> {
-        let checks: [(&'static str, f64, bool); 7] = [
+        let checks: [(&'static str, f64, bool); 8] = [
+            (
+                "boundary_offset_cells",
+                self.boundary_offset_cells,
+                self.boundary_offset_cells.abs() <= 1.0,
+            ),
             (
                 "min_free_area_m2",
                 self.min_free_area_m2,
@@ -190,6 +211,7 @@ pub fn vectorize(
         snap_deg: opts.snap_deg,
         merge_deg: opts.merge_deg,
         gap: opts.gap_close_m / res,
+        offset: opts.boundary_offset_cells,
     };
     let outlines = fit_outlines(&rings, &fit);
     let to_m = |p: [f64; 2]| {

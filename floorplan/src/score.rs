@@ -89,12 +89,22 @@ fn on_border(p: [f64; 2], w: &[f64; 4], eps: f64) -> bool {
         || (p[1] - w[3]).abs() <= eps
 }
 
-/// The true polygon's edges, less those along the window's border (where the crop, not a
-/// wall, ends).
+/// HouseExpo's polygons chamfer every corner by 1 cm and carry 1–2 cm jogs; no plan reader
+/// counts those as walls or corners, so walls and corners are scored on the polygon simplified
+/// by this much (Douglas–Peucker, metres), well under the 10 cm tolerances.
+pub const TRUTH_SIMPLIFY_M: f64 = 0.03;
+
+fn simplified(t: &Truth) -> MultiPolygon<f64> {
+    use geo::Simplify;
+    t.free.simplify(TRUTH_SIMPLIFY_M)
+}
+
+/// The true polygon's edges (simplified), less those along the window's border (where the
+/// crop, not a wall, ends).
 pub fn truth_walls(t: &Truth) -> Vec<Wall> {
     let mut out = Vec::new();
     let eps = 1e-6;
-    for p in &t.free.0 {
+    for p in &simplified(t).0 {
         for ring in std::iter::once(p.exterior()).chain(p.interiors()) {
             for l in ring.lines() {
                 let (a, b) = ([l.start.x, l.start.y], [l.end.x, l.end.y]);
@@ -110,10 +120,11 @@ pub fn truth_walls(t: &Truth) -> Vec<Wall> {
     out
 }
 
-/// The true polygon's corners (turning by more than 5°), less those on the window's border.
+/// The true polygon's corners (simplified, turning by more than 5°), less those on the
+/// window's border.
 pub fn truth_corners(t: &Truth) -> Vec<[f64; 2]> {
     let mut out = Vec::new();
-    for p in &t.free.0 {
+    for p in &simplified(t).0 {
         for ring in std::iter::once(p.exterior()).chain(p.interiors()) {
             let pts: Vec<[f64; 2]> = ring.coords().map(|c| [c.x, c.y]).collect();
             let n = pts.len().saturating_sub(1);

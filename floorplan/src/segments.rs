@@ -46,6 +46,11 @@ impl Piece {
     fn length(&self) -> f64 {
         polyline_length(&self.pts)
     }
+
+    /// Distance between the ends (a staircase's polyline is longer than the wall it draws).
+    fn chord(&self) -> f64 {
+        dist(self.pts[0], self.pts[self.pts.len() - 1])
+    }
 }
 
 /// A fitted closed outline: edge `i` runs `verts[i] → verts[i+1]` (cyclic) with class `classes[i]`.
@@ -66,6 +71,9 @@ pub struct FitParams {
     pub merge_deg: f64,
     /// Openings between two walls up to this long become wall.
     pub gap: f64,
+    /// Move every line this far away from the free side (negative: into it). 0 puts the
+    /// boundary on the cell edges between free and non-free cells.
+    pub offset: f64,
 }
 
 fn polyline_length(pts: &[[f64; 2]]) -> f64 {
@@ -195,36 +203,40 @@ pub fn fit_ring(ring: &Ring, p: &FitParams) -> Vec<Piece> {
 }
 
 /// Remove short pieces at a corner of two clearly different directions whose every point lies
-/// on one of the neighbours' lines: a few cells of staircase whose fitted direction means
-/// nothing (the corner is where the neighbours meet).
-/// The ends of thin walls, between two antiparallel faces, stay.
+/// on one of the two long lines meeting there: a few cells of staircase whose fitted direction
+/// means nothing (the corner is where the long lines meet). The end faces of thin walls,
+/// between two antiparallel faces, and jogs between parallel ones stay.
 fn drop_spurs(mut pieces: Vec<Piece>) -> Vec<Piece> {
+    const LONG: f64 = 4.0;
     let mut k = 0;
     while k < pieces.len() && pieces.len() > 3 {
         let n = pieces.len();
-        let (prev, cur, next) = (&pieces[(k + n - 1) % n], &pieces[k], &pieces[(k + 1) % n]);
-        let turn = angle_between(&prev.line, &next.line).to_degrees();
-        let chord = dist(cur.pts[0], cur.pts[cur.pts.len() - 1]);
-        let explained = cur
-            .pts
-            .iter()
-            .all(|&q| prev.line.distance(q).min(next.line.distance(q)) <= 1.0);
-        let short = chord <= 8.0
-            && explained
-            && prev.length() > cur.length()
-            && next.length() > cur.length();
-        let same_class = prev.class == cur.class && cur.class == next.class;
-        let meet = corner(&prev.line, &next.line, cur.pts[0]);
-        let mid = cur.pts[cur.pts.len() / 2];
-        if short && same_class && (20.0..160.0).contains(&turn) && dist(meet, mid) <= 5.0 {
+        let cur = &pieces[k];
+        let prev = &pieces[(k + n - 1) % n];
+        let chord = cur.chord();
+        let next = (1..=3)
+            .map(|s| &pieces[(k + s) % n])
+            .find(|p| p.chord() >= LONG && p.chord() > chord);
+        let spur = match next {
+            Some(next) if chord <= 6.0 && prev.chord() >= LONG && prev.chord() > chord => {
+                let turn = angle_between(&prev.line, &next.line).to_degrees();
+                let on_lines = cur
+                    .pts
+                    .iter()
+                    .all(|&q| prev.line.distance(q).min(next.line.distance(q)) <= 1.0);
+                let same_class = prev.class == cur.class && cur.class == next.class;
+                same_class && on_lines && (20.0..160.0).contains(&turn)
+            }
+            _ => false,
+        };
+        if spur {
             let tail = cur.pts[1..].to_vec();
             let pi = (k + n - 1) % n;
             pieces[pi].pts.extend(tail);
             pieces.remove(k);
-            if pi < k {
-                continue;
+            if pi > k {
+                k = k.saturating_sub(1);
             }
-            k = k.saturating_sub(1);
             continue;
         }
         k += 1;
@@ -237,9 +249,15 @@ fn angle_between(a: &Line, b: &Line) -> f64 {
     c.acos()
 }
 
-/// Merge consecutive pieces of one class that are one straight line.
+/// Largest distance of a boundary vertex from its piece's line for two pieces to count as one
+/// line: a digital straight line's lattice vertices lie within ±0.71 cell of its mid line.
+const MERGE_TOL: f64 = 0.8;
+
+/// Merge consecutive pieces of one class that are one straight line: their joint fit keeps
+/// every vertex within [`MERGE_TOL`], and, where both are long enough for their direction to
+/// mean something, their directions differ by less than `merge_deg` (short stair steps of a
+/// slanted wall merge on the fit alone).
 fn merge_collinear(mut pieces: Vec<Piece>, p: &FitParams) -> Vec<Piece> {
-    let tol = p.simplify.max(0.5);
     let mut changed = true;
     while changed && pieces.len() > 3 {
         changed = false;
@@ -247,11 +265,13 @@ fn merge_collinear(mut pieces: Vec<Piece>, p: &FitParams) -> Vec<Piece> {
         while k < pieces.len() && pieces.len() > 3 {
             let j = (k + 1) % pieces.len();
             let (a, b) = (&pieces[k], &pieces[j]);
-            if a.class == b.class && angle_between(&a.line, &b.line) < p.merge_deg.to_radians() {
+            let long = a.chord() >= 8.0 && b.chord() >= 8.0;
+            let aligned = !long || angle_between(&a.line, &b.line) < p.merge_deg.to_radians();
+            if a.class == b.class && aligned {
                 let mut pts = a.pts.clone();
                 pts.extend_from_slice(&b.pts[1..]);
                 if let Some(line) = fit_line(&pts)
-                    && pts.iter().all(|&q| line.distance(q) <= tol)
+                    && pts.iter().all(|&q| line.distance(q) <= MERGE_TOL)
                 {
                     pieces[k] = Piece {
                         pts,
@@ -332,12 +352,21 @@ pub fn outline(pieces: &[Piece], p: &FitParams) -> Option<Outline> {
     if n < 3 {
         return None;
     }
+    // Free space is on the left of every line: its left normal is (−d.y, d.x).
+    let lines: Vec<Line> = pieces
+        .iter()
+        .map(|pc| {
+            let Line { c, d } = pc.line;
+            Line {
+                c: [c[0] + p.offset * d[1], c[1] - p.offset * d[0]],
+                d,
+            }
+        })
+        .collect();
     let mut verts = Vec::with_capacity(n);
     for k in 0..n {
-        let prev = &pieces[(k + n - 1) % n];
-        let cur = &pieces[k];
-        let shared = cur.pts[0];
-        verts.push(corner(&prev.line, &cur.line, shared));
+        let shared = pieces[k].pts[0];
+        verts.push(corner(&lines[(k + n - 1) % n], &lines[k], shared));
     }
     let classes = pieces.iter().map(|pc| pc.class).collect();
     let mut o = Outline { verts, classes };

@@ -15,6 +15,8 @@ pub struct Truth {
     pub free: MultiPolygon<f64>,
     pub window: [f64; 4],
     pub rooms: Option<usize>,
+    /// Metres per cell of the sample image the truth belongs to.
+    pub resolution: Option<f64>,
 }
 
 fn rect(x0: f64, y0: f64, x1: f64, y1: f64) -> Polygon<f64> {
@@ -65,6 +67,7 @@ pub fn in_window(
         free,
         window: [0.0, 0.0, width_m, height_m],
         rooms: Some(rooms),
+        resolution: None,
     }
 }
 
@@ -77,7 +80,8 @@ fn ring_json(ls: &LineString<f64>) -> Value {
 }
 
 /// GeoJSON of a truth: one `free` MultiPolygon feature and one `window` Polygon feature.
-pub fn to_geojson(t: &Truth, plan_id: &str) -> String {
+/// `resolution`: metres per cell of the sample's image (load it at that to share the frame).
+pub fn to_geojson(t: &Truth, plan_id: &str, resolution: f64) -> String {
     let polys: Vec<Value> = t
         .free
         .0
@@ -93,6 +97,7 @@ pub fn to_geojson(t: &Truth, plan_id: &str) -> String {
         "type": "FeatureCollection",
         "crs_note": "sample frame, metres (x right, y up, origin at the image's lower-left corner)",
         "plan": plan_id,
+        "resolution": resolution,
         "rooms_in_window": t.rooms,
         "features": [
             {"type": "Feature", "properties": {"layer": "free"},
@@ -197,5 +202,8 @@ pub fn read(path: &Path) -> Result<Truth, VectorError> {
         free: MultiPolygon::new(free_polys),
         window: [x0, y0, x1, y1],
         rooms: v["rooms_in_window"].as_u64().map(|n| n as usize),
+        resolution: v["resolution"]
+            .as_f64()
+            .filter(|r| r.is_finite() && *r > 0.0),
     })
 }

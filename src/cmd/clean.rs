@@ -20,6 +20,10 @@ pub struct Args {
     /// Metres per pixel of a bare image input.
     #[arg(long, default_value_t = 0.05)]
     resolution: f64,
+    /// Also write the cleaned map's vector plan (plan.geojson, plan.svg, plan.dxf) into
+    /// `<out stem>_vector/` beside the output.
+    #[arg(long)]
+    vector: bool,
 }
 
 /// How a generator meets a map: the options `clean` and `eval` share.
@@ -115,5 +119,10 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         args.out.display(),
         img.display()
     );
+    if args.vector {
+        let stem = args.out.file_stem().unwrap_or_default().to_string_lossy();
+        let dir = args.out.with_file_name(format!("{stem}_vector"));
+        super::vectorize::vectorize_cleaned(&args.out, cleaned.resolution(), &dir)?;
+    }
     Ok(())
 }

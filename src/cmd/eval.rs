@@ -44,6 +44,10 @@ pub struct Args {
     grid: usize,
     #[command(flatten)]
     clean: super::clean::CleanFlags,
+    /// Also vectorise truth rasters, inputs and outputs and score them against the true
+    /// polygons (pairedB_poly/) → OUT/vector_scores.{json,md}.
+    #[arg(long)]
+    vector: bool,
 }
 
 pub fn run(args: Args) -> anyhow::Result<()> {
@@ -132,5 +136,10 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         );
     }
     println!("report: {}", args.out.join("report.md").display());
+    if args.vector {
+        let outputs = args.out.join("outputs");
+        let outputs = (!args.baseline).then_some(outputs.as_path());
+        super::vectorize::score_dataset(&args.data, outputs, &args.split, args.n, &args.out)?;
+    }
     Ok(())
 }

@@ -14,3 +14,4 @@ pub mod simulate;
 pub mod simulate_3d;
 pub mod train;
 pub mod train_agent;
+pub mod vectorize;
