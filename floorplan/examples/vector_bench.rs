@@ -4,7 +4,8 @@
 //!   first N test-split plans of PLANS (a folder or json.tar.gz with a splits/ list) and score
 //!   it against the plan's own polygon: the method's floor;
 //! * `speed PLANS`: time vectorising a 1,000 × 1,000 map made of test plans' rasters side by
-//!   side (release build: `cargo run --release -p floorplan --example vector_bench`).
+//!   side (release build: `cargo run --release -p floorplan --example vector_bench`);
+//! * `plan JSON OUT`: one plan's truth raster vectorised into OUT/plan.{geojson,svg,dxf}.
 use std::time::Instant;
 
 use floorplan::score::{ScoreParams, score};
@@ -198,6 +199,28 @@ fn speed(path: &str) {
     );
 }
 
+/// Rasterise one plan at 0.05 m, vectorise it (HouseExpo rule) and write its plan files.
+fn write_plan(json: &str, out: &str) {
+    let plan = Plan::load(json).unwrap_or_else(|e| panic!("{e}"));
+    let grid = rasterize(
+        &plan,
+        &RasterOptions {
+            border_cells: 4,
+            ..RasterOptions::default()
+        },
+    )
+    .unwrap_or_else(|e| panic!("{e}"));
+    let v = vectorize(&grid, json, &VectorOptions::houseexpo()).unwrap_or_else(|e| panic!("{e}"));
+    let files = floorplan::export::write_all(&v, std::path::Path::new(out))
+        .unwrap_or_else(|e| panic!("{e}"));
+    println!(
+        "{} walls, {} rooms, {} doors → {files:?}",
+        v.walls.len(),
+        v.rooms.len(),
+        v.doors.len()
+    );
+}
+
 fn main() {
     let args: Vec<String> = std::env::args().collect();
     let path = args
@@ -210,6 +233,7 @@ fn main() {
             args.get(3).and_then(|s| s.parse().ok()).unwrap_or(200),
         ),
         Some("speed") => speed(path),
-        _ => eprintln!("usage: vector_bench truth|speed [PLANS] [N]"),
+        Some("plan") => write_plan(path, args.get(3).map(String::as_str).unwrap_or("plan")),
+        _ => eprintln!("usage: vector_bench truth|speed [PLANS] [N] | plan JSON OUT"),
     }
 }

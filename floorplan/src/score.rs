@@ -235,3 +235,84 @@ pub fn score(plan: &VectorPlan, truth: &Truth, p: &ScoreParams) -> Scores {
         rooms_true: truth.rooms,
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use geo::{Coord, LineString, Polygon};
+
+    fn square(x0: f64, s: f64) -> MultiPolygon<f64> {
+        let c = |x, y| Coord { x, y };
+        MultiPolygon::new(vec![Polygon::new(
+            LineString::new(vec![
+                c(x0, 0.0),
+                c(x0 + s, 0.0),
+                c(x0 + s, s),
+                c(x0, s),
+                c(x0, 0.0),
+            ]),
+            vec![],
+        )])
+    }
+
+    #[test]
+    fn iou_of_shifted_squares() {
+        assert!((iou(&square(0.0, 2.0), &square(0.0, 2.0)) - 1.0).abs() < 1e-12);
+        // Overlap 1 × 2 of a union 3 × 2.
+        assert!((iou(&square(0.0, 2.0), &square(1.0, 2.0)) - 1.0 / 3.0).abs() < 1e-9);
+    }
+
+    #[test]
+    fn walls_match_within_distance_and_angle_only() {
+        let t = [Wall {
+            a: [0.0, 0.0],
+            b: [2.0, 0.0],
+        }];
+        let p = ScoreParams::default();
+        let near = [Wall {
+            a: [0.05, 0.05],
+            b: [1.95, 0.06],
+        }];
+        assert_eq!(wall_f1(&near, &t, &p).matched, 1);
+        let far = [Wall {
+            a: [0.0, 0.15],
+            b: [2.0, 0.15],
+        }];
+        assert_eq!(wall_f1(&far, &t, &p).matched, 0);
+        // 0.1 m rise over 2 m is 2.9°: matches; the same rise over 0.5 m (11°) does not.
+        let tilted = [Wall {
+            a: [0.0, 0.0],
+            b: [2.0, 0.1],
+        }];
+        assert_eq!(wall_f1(&tilted, &t, &p).matched, 1);
+        let short_t = [Wall {
+            a: [0.0, 0.0],
+            b: [0.5, 0.0],
+        }];
+        let steep = [Wall {
+            a: [0.0, 0.0],
+            b: [0.5, 0.1],
+        }];
+        assert_eq!(wall_f1(&steep, &short_t, &p).matched, 0);
+        // One to one: two copies of a wall match it once.
+        let f = wall_f1(&[near[0], near[0]], &t, &p);
+        assert_eq!((f.matched, f.predicted, f.truth), (1, 2, 1));
+        assert!((f.f1() - 2.0 / 3.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn corners_on_the_window_border_are_not_scored() {
+        let t = Truth {
+            free: square(0.0, 2.0),
+            window: [0.0, 0.0, 2.0, 4.0],
+            rooms: None,
+            resolution: None,
+        };
+        // x = 0, y = 0 and x = 2 are the window's border: only (2, 2)... lies on x = 2 too.
+        assert!(truth_corners(&t).is_empty());
+        // Edges along the border are not walls; the top edge (y = 2) is.
+        let w = truth_walls(&t);
+        assert_eq!(w.len(), 1);
+        assert!((w[0].a[1] - 2.0).abs() < 1e-12 && (w[0].b[1] - 2.0).abs() < 1e-12);
+    }
+}

@@ -207,3 +207,50 @@ pub fn read(path: &Path) -> Result<Truth, VectorError> {
             .filter(|r| r.is_finite() && *r > 0.0),
     })
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn plan_polygon_moves_into_a_rotated_window_and_is_cut_to_it() {
+        // A 4 × 2 m room; the window's lower-left corner sits at the room's centre (2, 1),
+        // turned a quarter: window x runs along world y, window y along world −x.
+        let verts = [[0.0, 0.0], [0.0, 2.0], [4.0, 2.0], [4.0, 0.0]]; // clockwise, as HouseExpo
+        let boxes = [[0.0, 0.0, 4.0, 2.0], [2.5, 0.0, 4.0, 1.0]];
+        let pose = Pose2::new(2.0, 1.0, std::f64::consts::FRAC_PI_2);
+        let t = in_window(&verts, &boxes, &pose, 10.0, 10.0);
+        // World x ≤ 2 → window y ≥ 0; world y ≥ 1 → window x ≥ 0: the quarter x∈[0,2]·y∈[1,2]
+        // of the room is inside, i.e. window [0, 1] × [0, 2].
+        assert!((t.free.unsigned_area() - 2.0).abs() < 1e-9);
+        let (x1, y1) = t.free.0[0]
+            .exterior()
+            .coords()
+            .fold((0.0f64, 0.0f64), |(a, b), c| (a.max(c.x), b.max(c.y)));
+        assert!((x1 - 1.0).abs() < 1e-9 && (y1 - 2.0).abs() < 1e-9);
+        // Outer ring counter-clockwise.
+        assert!(t.free.0[0].exterior().coords().count() >= 4);
+        assert!(geo::Area::signed_area(&t.free.0[0]) > 0.0);
+        // The big box is a quarter inside (not counted), the small one not at all.
+        assert_eq!(t.rooms, Some(0));
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("t.geojson");
+        std::fs::write(&p, to_geojson(&t, "plan", 0.05)).unwrap();
+        let back = read(&p).unwrap();
+        assert!((back.free.unsigned_area() - 2.0).abs() < 1e-6);
+        assert_eq!(back.window, [0.0, 0.0, 10.0, 10.0]);
+        assert_eq!(back.resolution, Some(0.05));
+    }
+
+    #[test]
+    fn unreadable_truth_names_the_file_and_key() {
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("bad.geojson");
+        std::fs::write(&p, r#"{"features": [{"properties": {"layer": "free"}, "geometry": {"coordinates": [[[[0, 0], [1, 0]]]]}}]}"#).unwrap();
+        let e = read(&p).unwrap_err().to_string();
+        assert!(
+            e.contains("bad.geojson") && e.contains("closed ring"),
+            "{e}"
+        );
+    }
+}

@@ -116,7 +116,7 @@ fn plan_rotated_30_degrees_keeps_its_angles() {
 fn pillar_is_a_hole() {
     let rect = [[0.0, 0.0], [4.0, 0.0], [4.0, 3.0], [0.0, 3.0]];
     let pillar = vec![[1.5, 1.0], [1.5, 1.4], [1.9, 1.4], [1.9, 1.0]];
-    let plan = plan_of(&rect, &[pillar.clone()], 100, 80);
+    let plan = plan_of(&rect, std::slice::from_ref(&pillar), 100, 80);
     assert_eq!(plan.free.len(), 1);
     assert_eq!(plan.free[0].interiors().len(), 1);
     let mut truth = rect.to_vec();
