@@ -150,6 +150,33 @@ fn douglas_peucker(pts: &[[f64; 2]], tol: f64) -> Vec<usize> {
     (0..pts.len()).filter(|&i| keep[i]).collect()
 }
 
+/// Breakpoints of an open run: Douglas–Peucker at twice `fine` (a slanted wall's staircase
+/// stays one piece), then at `fine` inside each piece that is not one straight line (its
+/// vertices stray more than [`MERGE_TOL`] from its fit: a wall stub, a pillar).
+fn two_scale_breaks(run: &[[f64; 2]], fine: f64) -> Vec<usize> {
+    let coarse = douglas_peucker(run, 2.0 * fine);
+    let mut out = Vec::with_capacity(coarse.len());
+    for w in coarse.windows(2) {
+        let (a, b) = (w[0], w[1]);
+        out.push(a);
+        let piece = &run[a..=b];
+        let straight =
+            fit_line(piece).is_some_and(|l| piece.iter().all(|&q| l.distance(q) <= MERGE_TOL));
+        if !straight {
+            out.extend(
+                douglas_peucker(piece, fine)
+                    .into_iter()
+                    .map(|j| a + j)
+                    .filter(|&j| j != a && j != b),
+            );
+        }
+    }
+    if let Some(&last) = coarse.last() {
+        out.push(last);
+    }
+    out
+}
+
 /// Cut a ring into straight pieces and fit each (before snapping).
 pub fn fit_ring(ring: &Ring, p: &FitParams) -> Vec<Piece> {
     let n = ring.verts.len();
@@ -178,7 +205,7 @@ pub fn fit_ring(ring: &Ring, p: &FitParams) -> Vec<Piece> {
         let len = (b + n - a) % n;
         let len = if len == 0 { n } else { len };
         let run: Vec<[f64; 2]> = (0..=len).map(|j| v[(a + j) % n]).collect();
-        for j in douglas_peucker(&run, p.simplify) {
+        for j in two_scale_breaks(&run, p.simplify) {
             if j < len {
                 breaks.push((a + j) % n);
             }
@@ -253,10 +280,8 @@ fn angle_between(a: &Line, b: &Line) -> f64 {
 /// line: a digital straight line's lattice vertices lie within ±0.71 cell of its mid line.
 const MERGE_TOL: f64 = 0.8;
 
-/// Merge consecutive pieces of one class that are one straight line: their joint fit keeps
-/// every vertex within [`MERGE_TOL`], and, where both are long enough for their direction to
-/// mean something, their directions differ by less than `merge_deg` (short stair steps of a
-/// slanted wall merge on the fit alone).
+/// Merge consecutive pieces of one class that are one straight line: directions within
+/// `merge_deg` and a joint fit that keeps every vertex within [`MERGE_TOL`].
 fn merge_collinear(mut pieces: Vec<Piece>, p: &FitParams) -> Vec<Piece> {
     let mut changed = true;
     while changed && pieces.len() > 3 {
@@ -265,8 +290,7 @@ fn merge_collinear(mut pieces: Vec<Piece>, p: &FitParams) -> Vec<Piece> {
         while k < pieces.len() && pieces.len() > 3 {
             let j = (k + 1) % pieces.len();
             let (a, b) = (&pieces[k], &pieces[j]);
-            let long = a.chord() >= 8.0 && b.chord() >= 8.0;
-            let aligned = !long || angle_between(&a.line, &b.line) < p.merge_deg.to_radians();
+            let aligned = angle_between(&a.line, &b.line) < p.merge_deg.to_radians();
             if a.class == b.class && aligned {
                 let mut pts = a.pts.clone();
                 pts.extend_from_slice(&b.pts[1..]);
