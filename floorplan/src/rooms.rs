@@ -61,74 +61,114 @@ pub fn distance_transform(mask: &[u32], w: usize, h: usize) -> Vec<u32> {
 /// The eroded components form a tree as r grows; its leaves of at least `min_area_m2` are the
 /// rooms (a component that splits into two large parts is not a room yet; one that only shrinks
 /// below the minimum is). This separates small rooms that a fixed upper area bound would
-/// record together.
+/// record together. The tree is built bottom up in one pass (union–find, adding cells from the
+/// deepest level out), so the cost does not grow with the number of levels.
 pub fn segment(mask: &[u32], w: usize, h: usize, res: f64, p: &RoomParams) -> (Vec<u32>, u32) {
     let dist = distance_transform(mask, w, h);
     let min_cells = ((p.min_area_m2 / (res * res)).ceil() as usize).max(1);
-    let mut room = vec![0u32; mask.len()];
-    let mut rooms = 0u32;
-    let mut cand: Vec<usize> = (0..mask.len()).filter(|&i| mask[i] != 0).collect();
-    // Component of each cell at the previous level (u32::MAX: none), with its cells and whether
-    // it has a large child at the current level.
-    let mut prev_of = vec![u32::MAX; mask.len()];
-    let mut prev: Vec<Vec<usize>> = Vec::new();
-    let mut cur_of = vec![u32::MAX; mask.len()];
-    let mut stack = Vec::new();
-    let mut r = 0u32;
-    loop {
-        cand.retain(|&i| dist[i] > 3 * r && room[i] == 0);
-        let mut cur: Vec<Vec<usize>> = Vec::new();
-        let mut big_child = vec![false; prev.len()];
-        for &s in &cand {
-            if cur_of[s] != u32::MAX {
+    // Cell i survives erosion by r cells (dist > 3r) for r ≤ level(i).
+    let level = |i: usize| (dist[i] - 1) / 3;
+    let free: Vec<usize> = (0..mask.len())
+        .filter(|&i| mask[i] != 0 && dist[i] > 0)
+        .collect();
+    let top = free.iter().map(|&i| level(i)).max().unwrap_or(0) as usize;
+    let mut by_level: Vec<Vec<usize>> = vec![Vec::new(); top + 1];
+    for &i in &free {
+        by_level[level(i) as usize].push(i);
+    }
+    let mut uf = UnionFind::new(mask.len());
+    let mut added = vec![false; mask.len()];
+    let mut leaves: Vec<(u32, usize)> = Vec::new();
+    let mut touched = Vec::new();
+    for r in (0..=top).rev() {
+        touched.clear();
+        for &i in &by_level[r] {
+            added[i] = true;
+            uf.size[i] = 1;
+            touched.push(i);
+            for j in neighbours4(i % w, i / w, w, h).into_iter().flatten() {
+                if added[j] {
+                    touched.push(uf.union(i, j));
+                }
+            }
+        }
+        for k in 0..touched.len() {
+            let root = uf.find(touched[k]);
+            if uf.stamp[root] == r as u32 + 1 {
                 continue;
             }
-            let id = cur.len() as u32;
-            let mut comp = Vec::new();
-            cur_of[s] = id;
-            stack.push(s);
-            while let Some(i) = stack.pop() {
-                comp.push(i);
-                for j in neighbours4(i % w, i / w, w, h).into_iter().flatten() {
-                    if cur_of[j] == u32::MAX && room[j] == 0 && dist[j] > 3 * r {
-                        cur_of[j] = id;
-                        stack.push(j);
-                    }
-                }
+            uf.stamp[root] = r as u32 + 1;
+            let big = uf.size[root] >= min_cells;
+            if big && !uf.big_child[root] {
+                leaves.push((r as u32, root));
             }
-            if comp.len() >= min_cells && prev_of[s] != u32::MAX {
-                big_child[prev_of[s] as usize] = true;
-            }
-            cur.push(comp);
+            uf.big_child[root] |= big;
         }
-        for (k, comp) in prev.iter().enumerate() {
-            if comp.len() >= min_cells && !big_child[k] {
-                rooms += 1;
-                for &i in comp {
-                    room[i] = rooms;
-                }
-            }
-        }
-        for comp in &prev {
-            for &i in comp {
-                prev_of[i] = u32::MAX;
-            }
-        }
-        for (k, comp) in cur.iter().enumerate() {
-            for &i in comp {
-                prev_of[i] = k as u32;
-                cur_of[i] = u32::MAX;
-            }
-        }
-        if cur.is_empty() {
-            break;
-        }
-        prev = cur;
-        r += 1;
     }
+    let mut room = vec![0u32; mask.len()];
+    let mut stack = Vec::new();
+    for (k, &(r, seed)) in leaves.iter().enumerate() {
+        let id = k as u32 + 1;
+        room[seed] = id;
+        stack.push(seed);
+        while let Some(i) = stack.pop() {
+            for j in neighbours4(i % w, i / w, w, h).into_iter().flatten() {
+                if room[j] == 0 && mask[j] != 0 && dist[j] > 0 && level(j) >= r {
+                    room[j] = id;
+                    stack.push(j);
+                }
+            }
+        }
+    }
+    let mut rooms = leaves.len() as u32;
     grow(mask, w, h, &mut room);
     rooms = leftover_rooms(mask, w, h, &mut room, rooms, min_cells);
     (room, rooms)
+}
+
+/// Union–find over cells with each root's size, whether it holds a component that was large at
+/// a deeper level, and the last level it was looked at (+1).
+struct UnionFind {
+    parent: Vec<u32>,
+    size: Vec<usize>,
+    big_child: Vec<bool>,
+    stamp: Vec<u32>,
+}
+
+impl UnionFind {
+    fn new(n: usize) -> Self {
+        UnionFind {
+            parent: (0..n as u32).collect(),
+            size: vec![0; n],
+            big_child: vec![false; n],
+            stamp: vec![0; n],
+        }
+    }
+
+    fn find(&mut self, mut i: usize) -> usize {
+        while self.parent[i] as usize != i {
+            let g = self.parent[self.parent[i] as usize];
+            self.parent[i] = g;
+            i = g as usize;
+        }
+        i
+    }
+
+    /// Join the sets of `a` and `b`; the root.
+    fn union(&mut self, a: usize, b: usize) -> usize {
+        let (mut ra, mut rb) = (self.find(a), self.find(b));
+        if ra == rb {
+            return ra;
+        }
+        if self.size[ra] < self.size[rb] {
+            std::mem::swap(&mut ra, &mut rb);
+        }
+        self.parent[rb] = ra as u32;
+        self.size[ra] += self.size[rb];
+        self.big_child[ra] |= self.big_child[rb];
+        self.stamp[ra] = self.stamp[ra].max(self.stamp[rb]);
+        ra
+    }
 }
 
 /// Breadth-first growth of the room seeds over the free mask (4-connected).
