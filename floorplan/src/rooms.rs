@@ -92,8 +92,8 @@ pub fn segment(mask: &[u32], w: usize, h: usize, res: f64, p: &RoomParams) -> (V
                 }
             }
         }
-        for k in 0..touched.len() {
-            let root = uf.find(touched[k]);
+        for &t in &touched {
+            let root = uf.find(t);
             if uf.stamp[root] == r as u32 + 1 {
                 continue;
             }
