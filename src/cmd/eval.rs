@@ -139,7 +139,8 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     if args.vector {
         let outputs = args.out.join("outputs");
         let outputs = (!args.baseline).then_some(outputs.as_path());
-        super::vectorize::score_dataset(&args.data, outputs, &args.split, args.n, &args.out)?;
+        let opts = floorplan::VectorOptions::houseexpo();
+        super::vectorize::score_dataset(&args.data, outputs, &args.split, args.n, &args.out, &opts)?;
     }
     Ok(())
 }

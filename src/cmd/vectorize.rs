@@ -33,13 +33,19 @@ pub struct Args {
     /// At most this many samples with --dataset.
     #[arg(long, default_value_t = 1000)]
     n: usize,
+    /// Where wall surfaces lie relative to the free/non-free cell edge, in cells, positive into
+    /// the non-free cell (docs/vector.md). Default 0 for a map; −0.5 (HouseExpo's raster rule,
+    /// which every generated sample follows) with --dataset.
+    #[arg(long, allow_hyphen_values = true)]
+    boundary_offset: Option<f64>,
 }
 
 pub fn run(args: Args) -> anyhow::Result<()> {
-    let opts = VectorOptions::default();
     if let Some(data) = &args.dataset {
-        return score_dataset(data, args.outputs.as_deref(), &args.split, args.n, &args.out);
+        let opts = with_offset(VectorOptions::houseexpo(), args.boundary_offset);
+        return score_dataset(data, args.outputs.as_deref(), &args.split, args.n, &args.out, &opts);
     }
+    let opts = with_offset(VectorOptions::default(), args.boundary_offset);
     let Some(map) = &args.map else {
         anyhow::bail!("give a MAP or --dataset");
     };
@@ -51,6 +57,13 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         print_scores(&score(&plan, &truth, &ScoreParams::default()));
     }
     Ok(())
+}
+
+fn with_offset(opts: VectorOptions, offset: Option<f64>) -> VectorOptions {
+    VectorOptions {
+        boundary_offset_cells: offset.unwrap_or(opts.boundary_offset_cells),
+        ..opts
+    }
 }
 
 /// Vectorise a cleaned map into `out` and say what was written (`clean --vector`).
@@ -100,6 +113,7 @@ pub fn score_dataset(
     split: &str,
     n: usize,
     out: &Path,
+    opts: &VectorOptions,
 ) -> anyhow::Result<()> {
     let bar = crate::progress::bar(0, "maps");
     bar.set_message("vectorising");
@@ -107,7 +121,7 @@ pub fn score_dataset(
         bar.set_length(total as u64);
         bar.set_position(done as u64);
     };
-    let report = floorplan::score_dataset(data, outputs, split, n, &VectorOptions::default(), &mut progress)?;
+    let report = floorplan::score_dataset(data, outputs, split, n, opts, &mut progress)?;
     bar.finish();
     let json = serde_json::to_string_pretty(&report.to_json())? + "\n";
     for (name, text) in [("vector_scores.json", json), ("vector_scores.md", report.to_markdown())] {
