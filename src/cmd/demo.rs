@@ -9,6 +9,8 @@
 //! 6. `eval-agent`: coverage of random, frontier and the shipped learned policy,
 //! 7. `simulate-3d` a VLP-16 survey of a bundled plan, and `map` its clouds with the 3-D front
 //!    end, scored against the true poses and the plan,
+//! 8. `vectorize` the cleaned Intel map and the simulated episode's clean map (GeoJSON, SVG,
+//!    DXF under `DIR/vector/`),
 //!
 //! then writes `DIR/report.md` with each stage's outcome, timings, tables and pictures.
 use std::fmt::Write as _;
@@ -316,6 +318,23 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             ]),
             super::map::run,
         );
+    }
+
+    // 8. Vector floor plans (GeoJSON, SVG, DXF) of the cleaned Intel map and of the simulated
+    // episode's clean map.
+    for (name, map, dir) in [
+        ("vectorize-map", map_dir.join("map_clean.yaml"), out.join("vector/intel")),
+        ("vectorize-sim", sim_dir.join("clean.yaml"), out.join("vector/simulate")),
+    ] {
+        if map.is_file() {
+            run_labelled_stage(
+                &mut stages,
+                name,
+                "vectorize",
+                words(&[&map, &"--out", &dir]),
+                super::vectorize::run,
+            );
+        }
     }
 
     let report = report_markdown(&args, &stages, t0.elapsed().as_secs_f64());
