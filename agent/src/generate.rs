@@ -426,7 +426,11 @@ pub fn make_sample(
     write(out, &files.a, &encode_png(&a)?)?;
     write(out, &files.b, &encode_png(&b)?)?;
     write(out, &files.paired_b, &encode_png(&paired)?)?;
-    write(out, &truth_path(&name), truth_geojson(&job.plan, &paired).as_bytes())?;
+    write(
+        out,
+        &truth_path(&name),
+        truth_geojson(&job.plan, &paired).as_bytes(),
+    )?;
     Ok(SampleRecord {
         name,
         split: job.split,

@@ -323,8 +323,16 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     // 8. Vector floor plans (GeoJSON, SVG, DXF) of the cleaned Intel map and of the simulated
     // episode's clean map.
     for (name, map, dir) in [
-        ("vectorize-map", map_dir.join("map_clean.yaml"), out.join("vector/intel")),
-        ("vectorize-sim", sim_dir.join("clean.yaml"), out.join("vector/simulate")),
+        (
+            "vectorize-map",
+            map_dir.join("map_clean.yaml"),
+            out.join("vector/intel"),
+        ),
+        (
+            "vectorize-sim",
+            sim_dir.join("clean.yaml"),
+            out.join("vector/simulate"),
+        ),
     ] {
         if map.is_file() {
             run_labelled_stage(

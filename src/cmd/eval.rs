@@ -140,7 +140,14 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         let outputs = args.out.join("outputs");
         let outputs = (!args.baseline).then_some(outputs.as_path());
         let opts = floorplan::VectorOptions::houseexpo();
-        super::vectorize::score_dataset(&args.data, outputs, &args.split, args.n, &args.out, &opts)?;
+        super::vectorize::score_dataset(
+            &args.data,
+            outputs,
+            &args.split,
+            args.n,
+            &args.out,
+            &opts,
+        )?;
     }
     Ok(())
 }

@@ -43,7 +43,14 @@ pub struct Args {
 pub fn run(args: Args) -> anyhow::Result<()> {
     if let Some(data) = &args.dataset {
         let opts = with_offset(VectorOptions::houseexpo(), args.boundary_offset);
-        return score_dataset(data, args.outputs.as_deref(), &args.split, args.n, &args.out, &opts);
+        return score_dataset(
+            data,
+            args.outputs.as_deref(),
+            &args.split,
+            args.n,
+            &args.out,
+            &opts,
+        );
     }
     let opts = with_offset(VectorOptions::default(), args.boundary_offset);
     let Some(map) = &args.map else {
@@ -124,9 +131,13 @@ pub fn score_dataset(
     let report = floorplan::score_dataset(data, outputs, split, n, opts, &mut progress)?;
     bar.finish();
     let json = serde_json::to_string_pretty(&report.to_json())? + "\n";
-    for (name, text) in [("vector_scores.json", json), ("vector_scores.md", report.to_markdown())] {
+    for (name, text) in [
+        ("vector_scores.json", json),
+        ("vector_scores.md", report.to_markdown()),
+    ] {
         let p = out.join(name);
-        ogm::io::write_atomic(&p, text.as_bytes()).with_context(|| format!("writing {}", p.display()))?;
+        ogm::io::write_atomic(&p, text.as_bytes())
+            .with_context(|| format!("writing {}", p.display()))?;
     }
     print!("{}", report.to_markdown());
     println!("vector scores: {}", out.join("vector_scores.md").display());
