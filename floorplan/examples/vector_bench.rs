@@ -175,18 +175,37 @@ fn big_map(path: &str, side: usize) -> TrinaryGrid {
     big
 }
 
+/// Nanoseconds this thread has run on a CPU (Linux `schedstat`): on a shared machine the wall
+/// clock also counts the time other processes held the core.
+fn cpu_ns() -> Option<u64> {
+    let s = std::fs::read_to_string("/proc/thread-self/schedstat").ok()?;
+    s.split_whitespace().next()?.parse().ok()
+}
+
 fn speed(path: &str) {
     let big = big_map(path, 1000);
     let (u, f, o) = big.counts();
     let opts = VectorOptions::default();
     let mut times = Vec::new();
+    let mut cpu = Vec::new();
     let mut last = None;
     for _ in 0..7 {
-        let t0 = Instant::now();
+        let (t0, c0) = (Instant::now(), cpu_ns());
         last = Some(vectorize(&big, "1000x1000", &opts).unwrap_or_else(|e| panic!("{e}")));
         times.push(t0.elapsed().as_secs_f64());
+        if let (Some(a), Some(b)) = (c0, cpu_ns()) {
+            cpu.push((b - a) as f64 * 1e-9);
+        }
     }
     times.sort_by(f64::total_cmp);
+    cpu.sort_by(f64::total_cmp);
+    if cpu.len() == 7 {
+        println!(
+            "CPU time of the vectorising thread: median {:.1} ms, min {:.1} ms",
+            1e3 * cpu[3],
+            1e3 * cpu[0]
+        );
+    }
     let p = last.unwrap_or_else(|| unreachable!());
     println!(
         "1000 × 1000 map ({f} free, {o} occupied, {u} unknown cells): median {:.1} ms, min {:.1} ms over 7 runs; {} walls, {} rooms, {} doors, {} free polygons",
