@@ -67,6 +67,10 @@ enum Command {
         about = "Mean coverage ± std of exploration policies (random, frontier, learned:PATH)"
     )]
     EvalAgent(cmd::eval_agent::Args),
+    #[command(
+        about = "Vector floor plan of a map: plan.geojson, plan.svg, plan.dxf (walls, rooms, doors); --score against a true polygon"
+    )]
+    Vectorize(cmd::vectorize::Args),
 }
 
 fn main() -> anyhow::Result<()> {
@@ -88,5 +92,6 @@ fn main() -> anyhow::Result<()> {
         Command::EvalReal(a) => cmd::eval_real::run(a),
         Command::TrainAgent(a) => cmd::train_agent::run(a),
         Command::EvalAgent(a) => cmd::eval_agent::run(a),
+        Command::Vectorize(a) => cmd::vectorize::run(a),
     }
 }
