@@ -29,6 +29,7 @@ pub mod matcher;
 pub mod metrics;
 pub mod odometry;
 pub mod posegraph;
+pub mod recording;
 pub mod submap;
 pub mod trajectory;
 
@@ -38,6 +39,7 @@ pub use file_error::FileError;
 pub use mapper::{Mapper2d, MapperConfig, MapperStats};
 pub use odometry::OdometryNoise;
 pub use posegraph::PoseGraph;
+pub use recording::{Recording, RecordingError, RecordingOptions, read_recording};
 pub use submap::Submap;
 pub use trajectory::Trajectory;
 

@@ -1,10 +1,12 @@
 //! `ganslam map LOG --config configs/slam/carmen.json --out MAPDIR [--model GENERATOR]`: run the
-//! 2-D mapper over a CARMEN log and write the raw map (map_server PGM+YAML), a PNG with the
+//! 2-D mapper over a CARMEN log or a ROS recording (ROS 1 `.bag`, ROS 2 bag folder or `.db3`,
+//! MCAP; recognised by content, see `slam::recording`) and write the raw map (map_server PGM+YAML), a PNG with the
 //! trajectory, the trajectory as CSV and TUM, and with `--model` the GAN-cleaned map (cleaned on
 //! a background thread every `--clean-every` nodes, and once at the end).
 //! With `--relations` it also scores the trajectory and prints the accuracy/speed table; with
 //! `--reference` (a true trajectory) the ATE, and with `--truth` (a true map, e.g. from
 //! `ganslam simulate-3d`) the raw and cleaned maps' IoUs and wall F1 after that alignment.
+//! With `--mcap OUT.mcap` the run is also written as a ROS 2 MCAP for Foxglove / `ros2 bag play`.
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
@@ -13,13 +15,15 @@ use ogm::TrinaryGrid;
 use ogm::io::{Overlay, SaveOptions, load_map, save_map, write_atomic, write_png_preview};
 use ogm::metrics::{MapMetrics, MetricsOptions};
 use slam::metrics::{ate, map_vs_truth, read_relations, relations_error};
-use slam::{BackgroundCleaner, Mapper2d, MapperConfig, ReadOptions, Trajectory};
+use slam::recording::mcap_out::McapRun;
+use slam::{BackgroundCleaner, Mapper2d, MapperConfig, ReadOptions, RecordingOptions, Trajectory};
 
 use crate::progress;
 
 #[derive(clap::Args)]
 pub struct Args {
-    /// CARMEN log (.log/.clf, plain or gzip).
+    /// CARMEN log (.log/.clf, plain or gzip), ROS 1 bag, ROS 2 bag (folder or .db3), MCAP, or a
+    /// folder of 3-D point clouds.
     log: PathBuf,
     /// Mapper config (JSON; missing keys take defaults).
     #[arg(long, default_value = "configs/slam/carmen.json")]
@@ -60,6 +64,91 @@ pub struct Args {
     /// alignment. Needs --reference.
     #[arg(long, requires = "reference")]
     truth: Option<PathBuf>,
+    /// Recordings: the sensor_msgs/LaserScan topic (default: the only one, or /scan).
+    #[arg(long)]
+    scan_topic: Option<String>,
+    /// Recordings: the nav_msgs/Odometry topic (default /odom, or the only one; else /tf).
+    #[arg(long)]
+    odom_topic: Option<String>,
+    /// Recordings: odometry from the /tf edge ODOM_FRAME → --base-frame (default odom).
+    #[arg(long)]
+    odom_frame: Option<String>,
+    /// Recordings: the robot's base frame (default: the odometry's child frame, or base_link).
+    #[arg(long)]
+    base_frame: Option<String>,
+    /// Also write the run as a ROS 2 MCAP: /map, /map_clean, /scan, /tf, /tf_static, /path.
+    #[arg(long)]
+    mcap: Option<PathBuf>,
+    /// With --mcap: publish /map every N mapper nodes (and at the end).
+    #[arg(long, default_value_t = 25)]
+    mcap_map_every: usize,
+}
+
+/// Scans to map, from a CARMEN log or a ROS recording, with the laser's mounting on the robot
+/// (identity for CARMEN, whose poses are laser poses) and what the reader noted.
+struct Input {
+    scans: Vec<slam::LaserScan>,
+    base_from_laser: ogm::Pose2,
+    summary: Option<serde_json::Value>,
+}
+
+fn read_input(args: &Args) -> anyhow::Result<Input> {
+    if !slam::recording::is_recording(&args.log) {
+        let log = slam::read_log(&args.log, &ReadOptions::default())?;
+        return Ok(Input {
+            scans: log.scans,
+            base_from_laser: ogm::Pose2::default(),
+            summary: None,
+        });
+    }
+    let opts = RecordingOptions {
+        scan_topic: args.scan_topic.clone(),
+        odom_topic: args.odom_topic.clone(),
+        odom_frame: args.odom_frame.clone(),
+        base_frame: args.base_frame.clone(),
+    };
+    let rec = slam::read_recording(&args.log, &opts)?;
+    for w in &rec.warnings {
+        eprintln!("warning: {}: {w}", args.log.display());
+    }
+    let odometry = match &rec.odometry {
+        slam::recording::OdometrySource::Topic(t) => t.clone(),
+        slam::recording::OdometrySource::Tf => {
+            format!("/tf {} → {}", rec.odom_frame, rec.base_frame)
+        }
+    };
+    eprintln!(
+        "{}: {:?}, {} scans from {} ({} without odometry left out), odometry {odometry}, laser {} at ({:.3}, {:.3}, {:.1}°) on {}",
+        args.log.display(),
+        rec.format,
+        rec.scans.len(),
+        rec.scan_topic,
+        rec.scans_without_odometry,
+        rec.laser_frame,
+        rec.base_from_laser.x,
+        rec.base_from_laser.y,
+        rec.base_from_laser.yaw.to_degrees(),
+        rec.base_frame
+    );
+    let summary = serde_json::json!({
+        "format": format!("{:?}", rec.format), "scan_topic": rec.scan_topic, "odometry": odometry,
+        "base_frame": rec.base_frame, "laser_frame": rec.laser_frame,
+        "base_from_laser": [rec.base_from_laser.x, rec.base_from_laser.y, rec.base_from_laser.yaw],
+        "scans_without_odometry": rec.scans_without_odometry, "warnings": rec.warnings,
+    });
+    Ok(Input {
+        scans: rec.scans,
+        base_from_laser: rec.base_from_laser,
+        summary: Some(summary),
+    })
+}
+
+fn stamped(traj: &Trajectory) -> Vec<(f64, ogm::Pose2)> {
+    traj.stamps
+        .iter()
+        .copied()
+        .zip(traj.poses.iter().copied())
+        .collect()
 }
 
 fn trinary(mapper: &Mapper2d) -> TrinaryGrid {
@@ -140,7 +229,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     for p in args.reference.iter().chain(&args.truth) {
         anyhow::ensure!(p.is_file(), "{}: no such file", p.display());
     }
-    if args.log.is_dir() {
+    if args.log.is_dir() && !slam::recording::is_recording(&args.log) {
         return map_clouds(&args);
     }
     let cfg = MapperConfig::load(&args.config)?;
@@ -148,8 +237,8 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     if let Some(s) = args.noise_seed {
         noise.seed = s;
     }
-    let log = slam::read_log(&args.log, &ReadOptions::default())?;
-    let mut scans = log.scans;
+    let input = read_input(&args)?;
+    let mut scans = input.scans;
     if let Some(n) = args.limit {
         scans.truncate(n);
     }
@@ -171,10 +260,23 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let pb = progress::bar(scans.len() as u64, "scans");
     let t0 = Instant::now();
     let mut mapper = Mapper2d::new(cfg.clone());
+    let mut mcap = match &args.mcap {
+        Some(p) => Some(McapRun::new(p, input.base_from_laser, scans[0].timestamp)?),
+        None => None,
+    };
     let mut last_clean = 0;
+    let mut last_map = 0;
     for s in &scans {
-        mapper.insert(s, s.odom);
+        let pose = mapper.insert(s, s.odom);
         pb.inc(1);
+        if let Some(m) = &mut mcap {
+            m.record_scan(s, pose)?;
+            if args.mcap_map_every > 0 && mapper.nodes().len() >= last_map + args.mcap_map_every {
+                last_map = mapper.nodes().len();
+                m.map(s.timestamp, &trinary(&mapper), false)?;
+                m.path_of_laser(s.timestamp, &stamped(&mapper.trajectory()))?;
+            }
+        }
         if let Some(c) = &cleaner
             && args.clean_every > 0
             && mapper.nodes().len() >= last_clean + args.clean_every
@@ -217,6 +319,15 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         Some(c) => c.finish(grid.clone())?,
         None => None,
     };
+    if let Some(mut m) = mcap {
+        let end = scans.last().map_or(0.0, |s| s.timestamp);
+        m.map(end, &grid, false)?;
+        if let Some(c) = &clean {
+            m.map(end, c, true)?;
+        }
+        m.path_of_laser(end, &stamped(&traj))?;
+        m.finish()?;
+    }
     let mut report = serde_json::json!({
         "log": args.log.display().to_string(),
         "scans": stats.scans_seen,
@@ -228,6 +339,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         "processing_s": map_s,
         "realtime_factor": duration / map_s.max(1e-9),
         "odometry_noise": args.add_odometry_noise.then_some(serde_json::to_value(noise)?),
+        "recording": input.summary,
     });
     if let Some(t) = score_against_truth(&args, &traj, &grid, clean.as_ref())? {
         report["ground_truth"] = t;
