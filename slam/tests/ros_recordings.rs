@@ -229,7 +229,8 @@ fn neato_prefers_scan_among_three_and_mounts_the_laser_backwards() {
         "{:?}",
         s.odom
     );
-    assert!(close(s.odom.yaw, 0.668903881, 1e-6), "{:?}", s.odom);
+    // The mount's quaternion (w = -1.3e-6) turns it 2.7e-6 rad short of pi.
+    assert!(close(s.odom.yaw, 0.668903881, 1e-5), "{:?}", s.odom);
 
     // The other LaserScan topic, and odometry from /tf instead of /odom: same poses.
     let opts = RecordingOptions {
@@ -393,7 +394,7 @@ fn truncated_recordings_map_what_they_hold() {
     let dir = tempfile::tempdir().unwrap();
     for src in [fixture("neato_cut.bag"), fixture("turtlebot4_cut.mcap")] {
         let full = read_recording(&src, &RecordingOptions::default()).unwrap();
-        let cut = truncated_copy(&src, dir.path(), 0.8);
+        let cut = truncated_copy(&src, dir.path(), 0.6);
         let rec = read_recording(&cut, &RecordingOptions::default()).unwrap();
         assert!(
             !rec.scans.is_empty() && rec.scans.len() < full.scans.len(),
