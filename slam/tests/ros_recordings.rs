@@ -1,6 +1,8 @@
 //! ROS recording readers on the fixtures cut from the real bags (`tests/data/ros/SOURCE.md`),
 //! against the values `rosbags` (an independent Python reader) decodes from the same bytes
 //! (`scripts/cut_ros_fixtures.py` prints them), and on damaged copies of them.
+// The expected values are written as rosbags prints them (f64 repr of f32 fields, full stamps).
+#![allow(clippy::excessive_precision)]
 use std::path::{Path, PathBuf};
 
 use slam::recording::{
