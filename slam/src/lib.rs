@@ -18,6 +18,7 @@
 //! The odometry guess only needs to be consistent between scans (its increments are used).
 //! Lower level: [`Submap`], [`matcher`], [`bnb`] and [`PoseGraph`] are public.
 
+pub mod benchmark;
 pub mod bnb;
 pub mod bundle;
 pub mod carmen;
@@ -36,7 +37,7 @@ pub use carmen::{CarmenLog, LaserScan, ReadOptions, read_log};
 pub use cleaning::BackgroundCleaner;
 pub use file_error::FileError;
 pub use mapper::{Mapper2d, MapperConfig, MapperStats};
-pub use odometry::OdometryNoise;
+pub use odometry::{NoiseModel, OdometryNoise};
 pub use posegraph::PoseGraph;
 pub use submap::Submap;
 pub use trajectory::Trajectory;

@@ -243,6 +243,44 @@ pub fn refine(
     pose
 }
 
+/// Gauss–Newton information (Σ JᵀJ) of the refinement's scan term alone at `pose`, over
+/// (x, y, θ) with θ turning the scan about the sensor: how sharply the grid pins each
+/// direction. Along a featureless corridor its translation block is near-singular.
+pub fn scan_information(
+    view: &ProbabilityView,
+    points: &[(f64, f64)],
+    pose: &Pose2,
+    occupied_space_weight: f64,
+    outside: f32,
+) -> [[f64; 3]; 3] {
+    let mut h = [[0.0f64; 3]; 3];
+    if points.is_empty() {
+        return h;
+    }
+    let m = &view.meta;
+    let inv = 1.0 / m.resolution;
+    let scale = occupied_space_weight / (points.len() as f64).sqrt();
+    let (s, c) = pose.yaw.sin_cos();
+    for &(px, py) in points {
+        let wx = pose.x + c * px - s * py;
+        let wy = pose.y + s * px + c * py;
+        let (_, dgx, dgy) =
+            view.interpolate((wx - m.origin.x) * inv, (wy - m.origin.y) * inv, outside);
+        let (dmx, dmy) = (dgx * inv, dgy * inv);
+        let j = [
+            scale * dmx,
+            scale * dmy,
+            scale * (dmx * (-s * px - c * py) + dmy * (c * px - s * py)),
+        ];
+        for a in 0..3 {
+            for b in 0..3 {
+                h[a][b] += j[a] * j[b];
+            }
+        }
+    }
+    h
+}
+
 /// Solve a 3×3 system by Cramer's rule; `None` when singular.
 pub(crate) fn solve3(a: &[[f64; 3]; 3], b: &[f64; 3]) -> Option<[f64; 3]> {
     let det = |m: &[[f64; 3]; 3]| {

@@ -4,6 +4,11 @@
 //! `σ²_rot1 = α1·δrot1² + α2·δtrans²`, `σ²_trans = α3·δtrans² + α4·(δrot1² + δrot2²)`,
 //! `σ²_rot2 = α1·δrot2² + α2·δtrans²`. Used to turn a log's *corrected* poses (Intel gfs) into a
 //! drifting odometry the mapper must correct. Seeded: the same seed gives the same odometry.
+//!
+//! The `per_step` model is the corrected-log benchmark's (issue 28; [`OdometryNoise::benchmark`]):
+//! each relative motion `(lx, ly, dθ)` in the previous pose's frame gets per-axis translation
+//! noise `σ = 0.05·|step| + 0.002 m` and rotation noise `σ = 0.05·|dθ| + 0.02 rad/m·|step| +
+//! 0.001 rad`; the first pose is exact.
 use ogm::{Pose2, wrap_angle};
 use rand::SeedableRng;
 use rand_distr::{Distribution, Normal};
@@ -12,6 +17,9 @@ use serde::{Deserialize, Serialize};
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct OdometryNoise {
+    /// Which model perturbs the steps: `alpha` (the α1..α4 odometry motion model) or
+    /// `per_step` (the benchmark's per-axis model, its `step_*` keys).
+    pub model: NoiseModel,
     /// rad²/rad² — rotation noise from rotation (0.0025 → 5 % std).
     pub alpha1: f64,
     /// rad²/m² — rotation noise from translation (0.0004 → 0.02 rad ≈ 1.15° per metre).
@@ -20,16 +28,40 @@ pub struct OdometryNoise {
     pub alpha3: f64,
     /// m²/rad² — translation noise from rotation (0.0001 → 1 cm per radian).
     pub alpha4: f64,
+    /// `per_step`: translation σ per axis as a fraction of the step length.
+    pub step_translation_fraction: f64,
+    /// `per_step`: translation σ floor (m).
+    pub step_translation_floor: f64,
+    /// `per_step`: rotation σ as a fraction of the step's turn.
+    pub step_rotation_fraction: f64,
+    /// `per_step`: rotation σ per metre of the step (rad/m).
+    pub step_rotation_per_metre: f64,
+    /// `per_step`: rotation σ floor (rad).
+    pub step_rotation_floor: f64,
     pub seed: u64,
+}
+
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum NoiseModel {
+    #[default]
+    Alpha,
+    PerStep,
 }
 
 impl Default for OdometryNoise {
     fn default() -> Self {
         OdometryNoise {
+            model: NoiseModel::Alpha,
             alpha1: 0.0025,
             alpha2: 0.0004,
             alpha3: 0.0025,
             alpha4: 0.0001,
+            step_translation_fraction: 0.05,
+            step_translation_floor: 0.002,
+            step_rotation_fraction: 0.05,
+            step_rotation_per_metre: 0.02,
+            step_rotation_floor: 0.001,
             seed: 7,
         }
     }
@@ -46,8 +78,53 @@ impl OdometryNoise {
         truth
     }
 
+    /// The corrected-log benchmark's preset (issue 28): the `per_step` model with `seed`.
+    pub fn benchmark(seed: u64) -> OdometryNoise {
+        OdometryNoise {
+            model: NoiseModel::PerStep,
+            seed,
+            ..OdometryNoise::default()
+        }
+    }
+
     /// Noisy odometry poses for a sequence of true poses; starts at the first true pose.
     pub fn perturb(&self, truth: &[Pose2]) -> Vec<Pose2> {
+        match self.model {
+            NoiseModel::Alpha => self.perturb_alpha(truth),
+            NoiseModel::PerStep => self.perturb_per_step(truth),
+        }
+    }
+
+    /// The `per_step` model: per-axis Gaussian noise on each step in the previous pose's frame.
+    fn perturb_per_step(&self, truth: &[Pose2]) -> Vec<Pose2> {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(self.seed);
+        let mut out = Vec::with_capacity(truth.len());
+        let Some(&first) = truth.first() else {
+            return out;
+        };
+        out.push(first);
+        let mut gauss = |sigma: f64| -> f64 {
+            Normal::new(0.0, sigma.max(0.0))
+                .map(|n| n.sample(&mut rng))
+                .unwrap_or(0.0)
+        };
+        let mut prev = first;
+        for w in truth.windows(2) {
+            let d = w[0].inverse().compose(&w[1]);
+            let step = d.x.hypot(d.y);
+            let st = self.step_translation_fraction * step + self.step_translation_floor;
+            let sr = self.step_rotation_fraction * d.yaw.abs()
+                + self.step_rotation_per_metre * step
+                + self.step_rotation_floor;
+            let noisy = Pose2::new(d.x + gauss(st), d.y + gauss(st), d.yaw + gauss(sr));
+            prev = prev.compose(&noisy);
+            prev.yaw = wrap_angle(prev.yaw);
+            out.push(prev);
+        }
+        out
+    }
+
+    fn perturb_alpha(&self, truth: &[Pose2]) -> Vec<Pose2> {
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(self.seed);
         let mut out = Vec::with_capacity(truth.len());
         let Some(&first) = truth.first() else {
@@ -100,6 +177,7 @@ mod tests {
             alpha3: 0.0,
             alpha4: 0.0,
             seed: 1,
+            ..OdometryNoise::default()
         };
         for (a, b) in zero.perturb(&truth).iter().zip(&truth) {
             assert!((a.x - b.x).abs() < 1e-9 && (a.y - b.y).abs() < 1e-9);
@@ -128,5 +206,33 @@ mod tests {
             .collect();
         assert_eq!(n.perturb_scans(&mut scans), truth);
         assert_eq!(scans.iter().map(|s| s.odom).collect::<Vec<_>>(), p);
+    }
+
+    /// The per-step preset: its step errors have the stated spread (σ = 0.05·1 m + 0.002 per
+    /// axis on 1 m steps; 0.05·0.5 + 0.02 + 0.001 rad on 0.5 rad turns), and the first pose is
+    /// exact.
+    #[test]
+    fn per_step_preset_has_the_stated_spread() {
+        // Each step: 1 m forward, then a 0.5 rad turn.
+        let mut truth = vec![Pose2::default()];
+        for _ in 0..4000 {
+            let last = truth[truth.len() - 1];
+            truth.push(last.compose(&Pose2::new(1.0, 0.0, 0.5)));
+        }
+        let noisy = OdometryNoise::benchmark(3).perturb(&truth);
+        assert_eq!(noisy[0], truth[0]);
+        let (mut sx, mut sy, mut sr) = (0.0, 0.0, 0.0);
+        let n = (noisy.len() - 1) as f64;
+        for w in noisy.windows(2) {
+            let d = w[0].inverse().compose(&w[1]);
+            sx += (d.x - 1.0).powi(2);
+            sy += d.y.powi(2);
+            sr += wrap_angle(d.yaw - 0.5).powi(2);
+        }
+        let (sx, sy, sr) = ((sx / n).sqrt(), (sy / n).sqrt(), (sr / n).sqrt());
+        for (got, want) in [(sx, 0.052), (sy, 0.052), (sr, 0.046)] {
+            assert!((got - want).abs() < 0.1 * want, "σ {got} vs {want}");
+        }
+        assert_ne!(noisy, OdometryNoise::benchmark(4).perturb(&truth));
     }
 }
