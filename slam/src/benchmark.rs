@@ -37,6 +37,9 @@ pub struct NoisyRun {
     /// Seconds the log spans, when its stamps increase and resolve; `None` otherwise.
     pub log_seconds: Option<f64>,
     pub processing_seconds: f64,
+    /// CPU seconds the process spent mapping (all threads; Linux only): on a shared machine
+    /// wall time also counts other processes' load.
+    pub cpu_seconds: Option<f64>,
     /// Scan index of each node.
     pub kept: Vec<usize>,
     /// The corrected poses (by scan index).
@@ -93,6 +96,13 @@ impl NoisyRun {
         self.log_seconds
             .map(|d| d / self.processing_seconds.max(1e-9))
     }
+
+    /// Log seconds per CPU second of the process.
+    pub fn cpu_realtime_factor(&self) -> Option<f64> {
+        self.log_seconds
+            .zip(self.cpu_seconds)
+            .map(|(d, c)| d / c.max(1e-9))
+    }
 }
 
 /// Seconds spanned by the scans, if their stamps are non-decreasing, resolve to more than one
@@ -102,6 +112,15 @@ pub fn log_duration(scans: &[LaserScan]) -> Option<f64> {
     let increasing = scans.windows(2).all(|w| w[1].timestamp >= w[0].timestamp);
     let span = last - first;
     (increasing && span > 0.0 && span < 86_400.0).then_some(span)
+}
+
+/// CPU time of the whole process (utime + stime of `/proc/self/stat`, 10 ms ticks).
+fn process_cpu_seconds() -> Option<f64> {
+    let s = std::fs::read_to_string("/proc/self/stat").ok()?;
+    let rest = s.get(s.rfind(')')? + 2..)?;
+    let f: Vec<&str> = rest.split_whitespace().collect();
+    let ticks: f64 = f.get(11)?.parse::<f64>().ok()? + f.get(12)?.parse::<f64>().ok()?;
+    Some(ticks / 100.0)
 }
 
 /// Index-stamped trajectory of `poses` at the scan indices `at`.
@@ -123,6 +142,7 @@ pub fn run_noisy_log(
     }
     let truth = noise.perturb_scans(&mut scans);
     let t0 = Instant::now();
+    let c0 = process_cpu_seconds();
     let mut mapper = Mapper2d::new(cfg.clone());
     let kept: Vec<usize> = scans
         .iter()
@@ -131,6 +151,7 @@ pub fn run_noisy_log(
         .collect();
     mapper.finish();
     let processing_seconds = t0.elapsed().as_secs_f64();
+    let cpu_seconds = c0.zip(process_cpu_seconds()).map(|(a, b)| b - a);
     let score = |source| BenchmarkError::Score {
         path: path.to_path_buf(),
         source,
@@ -148,6 +169,7 @@ pub fn run_noisy_log(
         odometry_ate,
         log_seconds: log_duration(&scans),
         processing_seconds,
+        cpu_seconds,
         kept,
         truth,
         mapper,

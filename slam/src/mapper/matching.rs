@@ -142,10 +142,14 @@ pub fn match_scan(
             *v *= cfg.match_information_scale;
         }
     }
+    // A heading the match moved by many odometry σ is an odometry outlier (a slipping
+    // in-place turn), not noise: its weight falls off as (3σ / error)², as a robust kernel's.
+    let turn_sigmas = ogm::wrap_angle(predicted.yaw - matched.yaw).abs() / sigmas.1;
+    let turn_weight = (3.0 / turn_sigmas.max(3.0)).powi(2);
     let odom = [
         [1.0 / (sigmas.0 * sigmas.0), 0.0, 0.0],
         [0.0, 1.0 / (sigmas.0 * sigmas.0), 0.0],
-        [0.0, 0.0, 1.0 / (sigmas.1 * sigmas.1)],
+        [0.0, 0.0, turn_weight / (sigmas.1 * sigmas.1)],
     ];
     let (pose, information) = fuse(&matched, &h, &predicted, &odom);
     LocalMatch {

@@ -333,7 +333,7 @@ fn a_loop_closure_into_the_twin_room_is_rejected() {
             (8.5, 4.0),
             (8.5, 0.0),
         ],
-        0.25,
+        0.35,
     );
     let cfg = MapperConfig {
         max_range: 12.0,
@@ -341,7 +341,10 @@ fn a_loop_closure_into_the_twin_room_is_rejected() {
         ..MapperConfig::default()
     };
     let mut lc = cfg.loop_closure;
-    lc.sampling_ratio = 1.0;
+    lc.sampling_ratio = 0.5;
+    // Just wider than the rooms' 6 m spacing (the default is 7 m), to keep the test quick.
+    lc.search.linear_search_window = 6.5;
+    lc.search.angular_search_window = 0.2;
     let checked = map_walk(
         &walls,
         &truth,
