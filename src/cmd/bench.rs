@@ -18,6 +18,8 @@ pub enum What {
     Houseexpo,
     /// Simulator: scans/s and steps/s per preset, 1 and 2 threads (--input: a plan folder; default the 45 sample plans).
     Sim,
+    /// 2-D mapper on every corrected Radish log from seeded noisy odometry (--input: the log folder; default ../shared/data/real/carmen/radish).
+    Slam,
 }
 
 #[derive(clap::Args)]
@@ -37,12 +39,31 @@ pub struct Args {
     /// Print at most this many failures (sorted).
     #[arg(long, default_value_t = 20)]
     show_invalid: usize,
+    /// slam: noise seeds 1..=N per log.
+    #[arg(long, default_value_t = 3)]
+    seeds: u64,
+    /// slam: mapper config.
+    #[arg(long, default_value = "configs/slam/carmen.json")]
+    config: PathBuf,
+    /// slam: only the logs whose file name contains one of these (comma-separated).
+    #[arg(long)]
+    only: Option<String>,
+    /// slam: write a picture of each map (first seed) into this folder.
+    #[arg(long)]
+    images: Option<PathBuf>,
 }
 
 pub fn run(args: Args) -> anyhow::Result<()> {
     match args.what {
         What::Houseexpo => houseexpo(&args),
         What::Sim => super::bench_sim::run(&args.input, args.limit),
+        What::Slam => super::bench_slam::run(&super::bench_slam::Options {
+            input: &args.input,
+            config: &args.config,
+            seeds: args.seeds,
+            only: args.only.as_deref(),
+            images: args.images.as_deref(),
+        }),
     }
 }
 

@@ -307,15 +307,15 @@ fn twin_rooms() -> Vec<((f64, f64), (f64, f64))> {
     w
 }
 
-/// Accepted loop closures of `m` whose measurement is more than 0.5 m from the truth.
-fn wrong_loop_closures(m: &Mapper2d, truth: &[Pose2]) -> usize {
+/// Accepted loop closures of `m` whose measurement is more than `off` metres from the truth.
+fn wrong_loop_closures(m: &Mapper2d, truth: &[Pose2], off: f64) -> usize {
     m.constraints
         .iter()
         .filter(|c| c.3)
         .filter(|&&(s, n, rel, _)| {
             let first = m.submaps[s].nodes[0];
             let want = truth[first].inverse().compose(&truth[n]);
-            (want.x - rel.x).hypot(want.y - rel.y) > 0.5
+            (want.x - rel.x).hypot(want.y - rel.y) > off
         })
         .count()
 }
@@ -370,10 +370,13 @@ fn a_loop_closure_into_the_twin_room_is_rejected() {
         },
         1,
     );
+    // Into the twin room: off by about the rooms' 6 m spacing (2 m tells it from an
+    // imprecise match, which the 1 m residual check tolerates).
     let (wrong_checked, wrong_unchecked) = (
-        wrong_loop_closures(&checked, &truth),
-        wrong_loop_closures(&unchecked, &truth),
+        wrong_loop_closures(&checked, &truth, 2.0),
+        wrong_loop_closures(&unchecked, &truth, 2.0),
     );
+    let imprecise = wrong_loop_closures(&checked, &truth, 0.5);
     let ate = |m: &Mapper2d| {
         let gt = Trajectory::new(
             truth
@@ -385,8 +388,8 @@ fn a_loop_closure_into_the_twin_room_is_rejected() {
         crate::metrics::ate(&m.trajectory(), &gt, 1e-6).map_or(f64::INFINITY, |a| a.rmse)
     };
     eprintln!(
-        "wrong closures accepted: {wrong_checked} checked ({} accepted, {} rejected), \
-         {wrong_unchecked} unchecked; ATE {:.3} vs {:.3} m",
+        "closures into the twin room accepted: {wrong_checked} checked ({} accepted, {} rejected, \
+         {imprecise} off by > 0.5 m), {wrong_unchecked} unchecked; ATE {:.3} vs {:.3} m",
         checked.stats().loop_constraints,
         checked.stats().loop_rejected,
         ate(&checked),
