@@ -22,6 +22,8 @@ pub enum What {
     /// --limit test-split plans of --input (default 20), --model evaluated on each; table and
     /// picture grid written to --out.
     Cleaning,
+    /// 2-D mapper on every corrected Radish log from seeded noisy odometry (--input: the log folder; default ../shared/data/real/carmen/radish).
+    Slam,
 }
 
 #[derive(clap::Args)]
@@ -50,6 +52,18 @@ pub struct Args {
     /// Where the cleaning table and picture go.
     #[arg(long, default_value = "docs/benchmarks")]
     out: PathBuf,
+    /// slam: noise seeds 1..=N per log.
+    #[arg(long, default_value_t = 3)]
+    seeds: u64,
+    /// slam: mapper config.
+    #[arg(long, default_value = "configs/slam/carmen.json")]
+    config: PathBuf,
+    /// slam: only the logs whose file name contains one of these (comma-separated).
+    #[arg(long)]
+    only: Option<String>,
+    /// slam: write a picture of each map (first seed) into this folder.
+    #[arg(long)]
+    images: Option<PathBuf>,
 }
 
 pub fn run(args: Args) -> anyhow::Result<()> {
@@ -63,6 +77,12 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             configs: std::path::Path::new("configs/generate"),
             work: &args.work,
             out: &args.out,
+        What::Slam => super::bench_slam::run(&super::bench_slam::Options {
+            input: &args.input,
+            config: &args.config,
+            seeds: args.seeds,
+            only: args.only.as_deref(),
+            images: args.images.as_deref(),
         }),
     }
 }

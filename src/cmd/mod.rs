@@ -2,6 +2,7 @@
 pub mod bench;
 pub mod bench_cleaning;
 pub mod bench_sim;
+pub mod bench_slam;
 pub mod clean;
 pub mod demo;
 pub mod eval;
