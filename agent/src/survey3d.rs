@@ -12,7 +12,7 @@ use std::path::{Path, PathBuf};
 use houseexpo::Plan;
 use nalgebra::{Isometry3, Translation3, UnitQuaternion};
 use ogm::TrinaryGrid;
-use ogm::io::{Overlay, SaveOptions, replace_dir, save_map, write_atomic, write_png_preview};
+use ogm::io::{OutDir, Overlay, SaveOptions, save_map, write_atomic, write_png_preview};
 use rand::{Rng as _, SeedableRng as _};
 use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
@@ -284,48 +284,44 @@ pub fn tum_text(stamps: &[f64], poses: &[Isometry3<f64>], what: &str) -> String 
     s
 }
 
-/// Writes the survey as a cloud folder: `NNNNNN.bin`, `times.txt`, `poses_true.tum`,
-/// `truth.pgm` + `truth.yaml` (+ `truth.png` with the true path) and `survey.json`. Built in `DIR.tmp/` and swapped in, so `dir`
-/// is either the previous complete folder or the new one.
+/// Writes the survey into the claimed cloud folder `out`: `NNNNNN.bin`, `times.txt`,
+/// `poses_true.tum`, `truth.pgm` + `truth.yaml` (+ `truth.png` with the true path) and
+/// `survey.json` (last, so its presence means a complete survey). Each file is written
+/// atomically; in a folder that is ours, clouds of an earlier longer survey are removed. Returns
+/// the number of `NNNNNN.bin` files beyond this survey that were kept because the folder is not
+/// ours (`--force`).
 pub fn write_survey(
     s: &Survey3d,
     cfg: &Survey3dResolved,
     seed: u64,
-    dir: &Path,
-) -> Result<(), AgentError> {
-    let with_suffix = |suffix: &str| {
-        let mut name = dir
-            .file_name()
-            .map(|n| n.to_os_string())
-            .unwrap_or_default();
-        name.push(suffix);
-        dir.with_file_name(name)
-    };
-    let (tmp, old) = (with_suffix(".tmp"), with_suffix(".old"));
+    out: &OutDir,
+) -> Result<usize, AgentError> {
     let io = |path: &Path| {
         let path: PathBuf = path.to_path_buf();
         move |source: std::io::Error| AgentError::Io { path, source }
     };
-    if tmp.exists() {
-        std::fs::remove_dir_all(&tmp).map_err(io(&tmp))?;
+    let dir = out.path();
+    let summary_path = dir.join("survey.json");
+    // A folder without survey.json is never mistaken for a complete survey midway.
+    if summary_path.exists() && out.is_ours() {
+        std::fs::remove_file(&summary_path).map_err(io(&summary_path))?;
     }
-    std::fs::create_dir_all(&tmp).map_err(io(&tmp))?;
     s.clouds.par_iter().enumerate().try_for_each(|(i, c)| {
-        let p = tmp.join(format!("{i:06}.bin"));
+        let p = dir.join(format!("{i:06}.bin"));
         write_atomic(&p, &kitti_bin(c)).map_err(io(&p))
     })?;
     let times: String = s.stamps.iter().map(|t| format!("{t:.6}\n")).collect();
-    let p = tmp.join("times.txt");
+    let p = dir.join("times.txt");
     write_atomic(&p, times.as_bytes()).map_err(io(&p))?;
-    let p = tmp.join("poses_true.tum");
+    let p = dir.join("poses_true.tum");
     let tum = tum_text(&s.stamps, &s.world_from_sensor, "true world_from_sensor");
     write_atomic(&p, tum.as_bytes()).map_err(io(&p))?;
-    let p = tmp.join("truth.yaml");
+    let p = dir.join("truth.yaml");
     save_map(&p, &s.truth, &SaveOptions::default()).map_err(|e| AgentError::File {
         path: p.clone(),
         msg: e.to_string(),
     })?;
-    let p = tmp.join("truth.png");
+    let p = dir.join("truth.png");
     let path = s
         .world_from_sensor
         .iter()
@@ -354,13 +350,42 @@ pub fn write_survey(
         "boxes": s.boxes,
         "config": cfg.config,
     });
-    let p = tmp.join("survey.json");
+    let kept = remove_stale_clouds(out, s.clouds.len())?;
+    let p = summary_path;
     let text = serde_json::to_string_pretty(&summary).map_err(|e| AgentError::File {
         path: p.clone(),
         msg: e.to_string(),
     })?;
     write_atomic(&p, text.as_bytes()).map_err(io(&p))?;
-    replace_dir(&tmp, dir, &old).map_err(|(path, source)| AgentError::Io { path, source })
+    Ok(kept)
+}
+
+/// Remove `NNNNNN.bin` clouds numbered `n` and above (an earlier, longer survey of ours); in a
+/// folder that is not ours they are only counted.
+fn remove_stale_clouds(out: &OutDir, n: usize) -> Result<usize, AgentError> {
+    let dir = out.path();
+    let rd = std::fs::read_dir(dir).map_err(|source| AgentError::Io {
+        path: dir.to_path_buf(),
+        source,
+    })?;
+    let mut kept = 0;
+    for entry in rd.flatten() {
+        let name = entry.file_name().to_string_lossy().into_owned();
+        let Some(stem) = name.strip_suffix(".bin") else {
+            continue;
+        };
+        let stale = stem.len() == 6 && stem.parse::<usize>().is_ok_and(|i| i >= n);
+        if !stale {
+            continue;
+        }
+        if out.is_ours() {
+            let p = entry.path();
+            std::fs::remove_file(&p).map_err(|source| AgentError::Io { path: p, source })?;
+        } else {
+            kept += 1;
+        }
+    }
+    Ok(kept)
 }
 
 #[cfg(test)]

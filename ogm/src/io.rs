@@ -6,6 +6,7 @@
 
 mod error;
 mod map;
+mod out_dir;
 mod pixels;
 mod preview;
 mod yaml;
@@ -13,6 +14,9 @@ mod yaml;
 pub use error::MapIoError;
 pub use map::{
     MapFile, MapMode, MapParams, SaveOptions, load_image_as_map, load_map, save_map, save_prob_map,
+};
+pub use out_dir::{
+    Claim, LOCK, MARKER, OutDir, OutDirError, claim_out_dir, marker_kind, pid_alive, temp_file_pid,
 };
 pub use preview::{Overlay, write_png_preview, write_png_preview_scaled};
 
@@ -56,6 +60,7 @@ pub fn write_atomic(path: impl AsRef<Path>, bytes: &[u8]) -> std::io::Result<()>
         _ => PathBuf::from("."),
     };
     std::fs::create_dir_all(&dir)?;
+    refuse_non_file(path)?;
     let tmp = dir.join(temp_name(name));
     if let Err(e) = std::fs::write(&tmp, bytes) {
         let _ = std::fs::remove_file(&tmp);
@@ -66,6 +71,21 @@ pub fn write_atomic(path: impl AsRef<Path>, bytes: &[u8]) -> std::io::Result<()>
         return Err(e);
     }
     Ok(())
+}
+
+/// A rename would replace whatever is at `path`: refuse a folder, a device, a pipe or a socket
+/// (a symlink is replaced itself, never what it points to).
+fn refuse_non_file(path: &Path) -> std::io::Result<()> {
+    match std::fs::symlink_metadata(path) {
+        Ok(m) if !(m.is_file() || m.file_type().is_symlink()) => Err(std::io::Error::new(
+            std::io::ErrorKind::AlreadyExists,
+            format!(
+                "{}: exists and is not a regular file; refusing to replace it",
+                path.display()
+            ),
+        )),
+        _ => Ok(()),
+    }
 }
 
 /// A hidden sibling name unique within this process (pid + counter) and across processes (pid).
@@ -99,5 +119,18 @@ mod tests {
     #[test]
     fn write_atomic_rejects_a_directory_path() {
         assert!(write_atomic("/", b"x").is_err());
+    }
+
+    #[test]
+    fn write_atomic_never_replaces_a_folder_or_a_device() {
+        let dir = tempfile::tempdir().unwrap();
+        let sub = dir.path().join("sub");
+        std::fs::create_dir(&sub).unwrap();
+        std::fs::write(sub.join("keep"), b"k").unwrap();
+        let e = write_atomic(&sub, b"x").unwrap_err();
+        assert!(e.to_string().contains("not a regular file"), "{e}");
+        assert!(sub.join("keep").is_file());
+        assert!(write_atomic("/dev/null", b"x").is_err());
+        assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 1, "no temp left");
     }
 }

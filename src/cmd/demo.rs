@@ -20,9 +20,13 @@ use clap::FromArgMatches;
 
 #[derive(clap::Args)]
 pub struct Args {
-    /// Output folder (created; stage folders inside are overwritten).
+    /// Output folder (created; an existing demo folder's stage folders are overwritten, any
+    /// other existing folder needs --force).
     #[arg(long, default_value = "demo")]
     out: PathBuf,
+    /// Write into an existing --out that is not a demo folder (its files are kept).
+    #[arg(long)]
+    force: bool,
     /// Bundled plans to use.
     #[arg(long, default_value = "houseexpo/samples")]
     plans: PathBuf,
@@ -144,7 +148,7 @@ fn embed_markdown(path: &Path, rel_prefix: &str) -> Option<String> {
 pub fn run(args: Args) -> anyhow::Result<()> {
     let t0 = Instant::now();
     let out = &args.out;
-    std::fs::create_dir_all(out).with_context(|| format!("cannot create {}", out.display()))?;
+    let _claimed = crate::cmd::claim_out(out, "demo", args.force)?;
     if !args.plans.exists() {
         bail!(
             "{}: bundled plans not found; run the demo from the repository root or pass --plans",

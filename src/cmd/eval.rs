@@ -23,6 +23,10 @@ pub struct Args {
     /// Report folder: report.json, report.md, grid_random.png, grid_worst.png, outputs/.
     #[arg(long)]
     out: PathBuf,
+    /// Write into an existing --out that is not this command's own output (files already
+    /// there are kept; never a file or a device).
+    #[arg(long)]
+    force: bool,
     /// Score the inputs themselves (what the generator has to improve on).
     #[arg(long)]
     baseline: bool,
@@ -88,8 +92,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         grid_samples: args.grid,
         batch: 8,
     };
-    std::fs::create_dir_all(&args.out)
-        .with_context(|| format!("creating {}", args.out.display()))?;
+    let _out = crate::cmd::claim_out(&args.out, "eval", args.force)?;
     let mut bars: Vec<(String, indicatif::ProgressBar)> = Vec::new();
     let mut progress = |stage: &str, done: usize, total: usize| {
         if bars.last().is_none_or(|(s, _)| s != stage) {

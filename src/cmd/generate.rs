@@ -20,9 +20,13 @@ pub struct Args {
     /// Generator config (agents, augmentation, simulator config).
     #[arg(long, default_value = "configs/generate/gan-slam.json")]
     config: PathBuf,
-    /// Dataset folder (created; an existing one is resumed).
+    /// Dataset folder (created; an existing `generate` one is resumed).
     #[arg(long)]
     out: PathBuf,
+    /// Write into an existing --out that is not this command's own output (files already
+    /// there are kept; never a file or a device).
+    #[arg(long)]
+    force: bool,
     /// Worker threads (default: all cores).
     #[arg(long)]
     workers: Option<usize>,
@@ -54,6 +58,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             args.split
         );
     }
+    let _out = crate::cmd::claim_out(&args.out, "generate", args.force)?;
     let n_agents = resolved.config.agents.len();
     eprintln!(
         "{} plans × {} agents = {} samples → {} ({} plans unreadable)",

@@ -24,9 +24,13 @@ pub struct Args {
     /// Mapper config (JSON; missing keys take defaults).
     #[arg(long, default_value = "configs/slam/carmen.json")]
     config: PathBuf,
-    /// Output folder.
+    /// Output folder (created; an existing one must be a `map` output).
     #[arg(long)]
     out: PathBuf,
+    /// Write into an existing --out that is not this command's own output (files already
+    /// there are kept; never a file or a device).
+    #[arg(long)]
+    force: bool,
     /// GAN generator (burnpack with its .json) for the cleaned map.
     #[arg(long)]
     model: Option<PathBuf>,
@@ -140,6 +144,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     for p in args.reference.iter().chain(&args.truth) {
         anyhow::ensure!(p.is_file(), "{}: no such file", p.display());
     }
+    let _out = crate::cmd::claim_out(&args.out, "map", args.force)?;
     if args.log.is_dir() {
         return map_clouds(&args);
     }
@@ -157,8 +162,6 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     if args.add_odometry_noise {
         noise.perturb_scans(&mut scans);
     }
-    std::fs::create_dir_all(&args.out)
-        .with_context(|| format!("cannot create {}", args.out.display()))?;
 
     // The cleaner lives on its own thread (it loads the model there); the hot path only
     // `try_send`s a snapshot, dropping it when the cleaner is still busy.

@@ -14,3 +14,17 @@ pub mod simulate;
 pub mod simulate_3d;
 pub mod train;
 pub mod train_agent;
+
+/// Claim a command's `--out` folder (`ogm::io::claim_out_dir`: created, ours, or refused unless
+/// `--force`; locked while the command runs) and report what the claim did.
+pub fn claim_out(
+    path: &std::path::Path,
+    kind: &str,
+    force: bool,
+) -> anyhow::Result<ogm::io::OutDir> {
+    let out = ogm::io::claim_out_dir(path, kind, force)?;
+    for note in &out.notes {
+        eprintln!("{note}");
+    }
+    Ok(out)
+}

@@ -19,9 +19,13 @@ pub struct Args {
     /// Metres per cell (HouseExpo renders use 0.01, the simulator 1/16–1/25).
     #[arg(long, default_value_t = 0.05)]
     resolution: f64,
-    /// Output folder (created if missing).
+    /// Output folder (created if missing; an existing one must be a `render` output).
     #[arg(long)]
     out: PathBuf,
+    /// Write into an existing --out that is not this command's own output (files already
+    /// there are kept; never a file or a device).
+    #[arg(long)]
+    force: bool,
     /// Official split to render: train, test or all. Lists are looked up in `splits/` next to
     /// the input (train.txt/test.txt or map_id_train.txt/map_id_test.txt).
     #[arg(long, default_value = "all")]
@@ -50,8 +54,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         );
     }
     let source = PlanSource::open(&args.input)?.with_split(args.split)?;
-    std::fs::create_dir_all(&args.out)
-        .with_context(|| format!("creating output folder {}", args.out.display()))?;
+    let _out = crate::cmd::claim_out(&args.out, "render", args.force)?;
 
     let total = match (source.len_hint(), args.limit) {
         (Some(n), Some(k)) => Some(n.min(k)),

@@ -27,9 +27,13 @@ pub struct Args {
     /// Seed of everything random: furniture, start pose, error draws, noise, random actions.
     #[arg(long, default_value_t = 0)]
     seed: u64,
-    /// Output folder (created if missing).
+    /// Output folder (created if missing; an existing one must be a `simulate` output).
     #[arg(long)]
     out: PathBuf,
+    /// Write into an existing --out that is not this command's own output (files already
+    /// there are kept; never a file or a device).
+    #[arg(long)]
+    force: bool,
 }
 
 enum Script {
@@ -110,7 +114,8 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         pb.inc(1);
     }
     pb.finish_and_clear();
-    sim::output::write_episode(&sim, args.seed, &args.out)?;
+    let out = crate::cmd::claim_out(&args.out, "simulate", args.force)?;
+    sim::output::write_episode(&sim, args.seed, out.path())?;
     let (t, e) = (sim.true_pose(), sim.estimated_pose());
     eprintln!(
         "{}: {} steps ({} blocked), coverage {:.1} %, final pose error {:.3} m / {:.2}°, {} error events → {}",

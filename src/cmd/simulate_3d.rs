@@ -24,6 +24,10 @@ pub struct Args {
     /// Output folder: NNNNNN.bin (KITTI), times.txt, poses_true.tum, truth.pgm/.yaml, survey.json.
     #[arg(long)]
     out: PathBuf,
+    /// Write into an existing --out that is not this command's own output (files already
+    /// there are kept; never a file or a device).
+    #[arg(long)]
+    force: bool,
 }
 
 pub fn run(args: Args) -> anyhow::Result<()> {
@@ -33,13 +37,20 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         cfg.validate()?;
     }
     let plan = Plan::load(&args.plan)?;
+    let out = crate::cmd::claim_out(&args.out, "simulate-3d", args.force)?;
     let pb = progress::bar(0, "sweeps");
     let survey = run_survey(&plan, &cfg, args.seed, &|i, n| {
         pb.set_length(n as u64);
         pb.set_position(i as u64);
     })?;
     pb.finish_and_clear();
-    write_survey(&survey, &cfg, args.seed, &args.out)?;
+    let kept = write_survey(&survey, &cfg, args.seed, &out)?;
+    if kept > 0 {
+        eprintln!(
+            "warning: {}: {kept} cloud file(s) numbered beyond this survey were already there and kept (--force)",
+            args.out.display()
+        );
+    }
     let points: usize = survey.clouds.iter().map(Vec::len).sum();
     eprintln!(
         "{}: {} sweeps along a {}-step {} drive ({:.0} points each on average, {} boxes), 2-D coverage {:.1} % → {}",

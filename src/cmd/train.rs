@@ -22,6 +22,10 @@ pub struct Args {
     /// Override the preset's iteration cap (0 = the preset's epochs).
     #[arg(long)]
     max_iters: Option<u64>,
+    /// Start over in an OUT that holds a run (its logs are emptied and its checkpoint replaced),
+    /// or write into a folder that is not a `train` run.
+    #[arg(long)]
+    force: bool,
 }
 
 pub fn run(args: Args) -> anyhow::Result<()> {
@@ -30,8 +34,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         None => None,
     };
     let dev = gan::default_device().autodiff();
-    std::fs::create_dir_all(&args.out)
-        .with_context(|| format!("creating {}", args.out.display()))?;
+    let _out = crate::cmd::claim_out(&args.out, "train", args.force)?;
     let mut trainer = if args.resume {
         let size = match &cfg {
             Some(c) => c.model.size,
@@ -56,6 +59,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         t
     } else {
         let mut cfg = cfg.context("--config is required unless --resume")?;
+        refuse_restart(&args, &cfg)?;
         if let Some(m) = args.max_iters {
             cfg.max_iters = m;
         }
@@ -111,3 +115,29 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     eprintln!("generator: {}", args.out.join("generator.bpk").display());
     Ok(())
 }
+
+/// Without `--resume`, an OUT holding a run (a checkpoint) is only started over with `--force`:
+/// its logs are emptied so the new run's lines are not mixed with the old ones.
+fn refuse_restart(args: &Args, cfg: &GanConfig) -> anyhow::Result<()> {
+    let saved = ["checkpoint", "checkpoint.old"]
+        .iter()
+        .map(|d| args.out.join(d).join("config.json"))
+        .find(|p| p.is_file());
+    let Some(saved) = saved else {
+        return Ok(());
+    };
+    if !args.force {
+        let same = GanConfig::load(&saved).is_ok_and(|s| s.model == cfg.model);
+        anyhow::bail!(
+            "{}: already holds a training run{} (checkpoint {}); pass --resume to continue it, --force to start it over, or choose another --out",
+            args.out.display(),
+            if same { "" } else { " with another network config" },
+            saved.display()
+        );
+    }
+    let (losses, evals, _) = run_paths(&args.out);
+    truncate_log(&losses, 0)?;
+    truncate_log(&evals, 0)?;
+    Ok(())
+}
+

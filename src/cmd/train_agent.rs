@@ -29,13 +29,16 @@ pub struct Args {
     /// Override the config's total environment steps.
     #[arg(long)]
     total_steps: Option<u64>,
+    /// Start over in an OUT that holds a run (its log is emptied and its checkpoint replaced),
+    /// or write into a folder that is not a `train-agent` run.
+    #[arg(long)]
+    force: bool,
 }
 
 pub fn run(args: Args) -> anyhow::Result<()> {
     let (plans, unreadable) = load_plans(&args.plans, args.split, args.limit)?;
     eprintln!("{} training plans ({unreadable} unreadable)", plans.len());
-    std::fs::create_dir_all(&args.out)
-        .with_context(|| format!("creating {}", args.out.display()))?;
+    let _out = crate::cmd::claim_out(&args.out, "train-agent", args.force)?;
     let dev = agent::learned::train_device();
     let log = args.out.join("train.jsonl");
     let mut trainer = if args.resume {
@@ -55,6 +58,13 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         }
         let sim_path = cfg.sim_path(&args.config);
         let sim_cfg = sim::SimConfig::load(&sim_path)?;
+        let saved = args.out.join("checkpoint").join("state.json");
+        anyhow::ensure!(
+            args.force || !saved.is_file(),
+            "{}: already holds a training run (checkpoint {}); pass --resume to continue it, --force to start it over, or choose another --out",
+            args.out.display(),
+            saved.display()
+        );
         if log.exists() {
             std::fs::remove_file(&log).with_context(|| format!("removing {}", log.display()))?;
         }
@@ -110,6 +120,7 @@ pub(crate) fn load_plans(
     anyhow::ensure!(!plans.is_empty(), "{}: no {split:?} plans", path.display());
     Ok((plans, unreadable.len()))
 }
+
 
 fn append_jsonl(path: &std::path::Path, v: &UpdateLog) -> anyhow::Result<()> {
     use std::io::Write;
