@@ -21,4 +21,7 @@ pub enum AgentError {
         #[source]
         source: std::io::Error,
     },
+    /// A weight file's checksum trailer (`ogm::io::seal`) refused it.
+    #[error(transparent)]
+    Seal(#[from] ogm::io::SealError),
 }

@@ -499,6 +499,22 @@ pub struct Summary {
     pub failures: Vec<Failure>,
 }
 
+/// Load every learned policy once before any sample: a damaged or missing policy file fails
+/// the run (naming the file and the agent) instead of failing every one of its samples.
+fn check_learned_policies(resolved: &Resolved) -> Result<(), AgentError> {
+    for (i, a) in resolved.config.agents.iter().enumerate() {
+        if let crate::policy::PolicyKind::Learned(path) = crate::policy::PolicyKind::parse(&a.policy)? {
+            crate::learned::LearnedPolicy::load(Path::new(&path), 0).map_err(|e| {
+                AgentError::Config {
+                    key: format!("agents[{i}].policy"),
+                    msg: format!("{}: {e}", a.policy),
+                }
+            })?;
+        }
+    }
+    Ok(())
+}
+
 /// Options of one generator run.
 #[derive(Clone, Debug)]
 pub struct RunOptions {
@@ -517,6 +533,7 @@ pub fn generate(
     progress: &(dyn Fn(u64) + Sync),
 ) -> Result<Summary, AgentError> {
     resolved.validate()?;
+    check_learned_policies(resolved)?;
     let out = &opts.out;
     std::fs::create_dir_all(out).map_err(|source| AgentError::Io {
         path: out.clone(),

@@ -313,6 +313,34 @@ impl ModelConfig {
         if self.n_layers_d == 0 {
             return Err("model.n_layers_d: must be > 0".into());
         }
+        self.check_bounds()
+    }
+
+    /// Upper bounds (docs/reliability.md), so no network or tensor is sized by an unchecked
+    /// number: one activation of the first layer stays within 2^30 values (4 GiB of f32).
+    fn check_bounds(&self) -> Result<(), String> {
+        let most = |key: &str, v: usize, max: usize| {
+            if v > max {
+                Err(format!("model.{key}: {v} is above the limit of {max}"))
+            } else {
+                Ok(())
+            }
+        };
+        most("input_nc", self.input_nc, 16)?;
+        most("output_nc", self.output_nc, 16)?;
+        most("ngf", self.ngf, 1024)?;
+        most("ndf", self.ndf, 1024)?;
+        most("netf_nc", self.netf_nc, 4096)?;
+        most("n_blocks", self.n_blocks, 64)?;
+        most("n_layers_d", self.n_layers_d, 8)?;
+        most("size", self.size, 4096)?;
+        let values = (self.ngf as u64) * (self.size as u64).pow(2);
+        if values > 1 << 30 {
+            return Err(format!(
+                "model.size/ngf: a {0}×{0} map with {1} channels is {values} values per activation, above the limit of 2^30",
+                self.size, self.ngf
+            ));
+        }
         Ok(())
     }
 }

@@ -47,6 +47,9 @@ pub enum GanError {
     Weights { path: String, msg: String },
     #[error("shape mismatch: {0}")]
     Shape(String),
+    /// A weight file's checksum trailer (`ogm::io::seal`) refused it.
+    #[error(transparent)]
+    Seal(#[from] ogm::io::SealError),
 }
 
 impl GanError {

@@ -51,6 +51,23 @@ pub struct StepLosses {
     pub g_total: f32,
 }
 
+impl StepLosses {
+    /// Whether every loss of the iteration is a finite number (a NaN or infinity means the
+    /// weights it updated are no longer usable).
+    pub fn all_finite(&self) -> bool {
+        [
+            self.d,
+            self.g_gan,
+            self.nce_x,
+            self.nce_y,
+            self.paired,
+            self.g_total,
+        ]
+        .iter()
+        .all(|v| v.is_finite())
+    }
+}
+
 /// Held-out scores: the damaged inputs and the generator's outputs against the clean targets.
 #[derive(Clone, Debug, Default, Serialize)]
 pub struct EvalReport {
@@ -82,16 +99,39 @@ pub struct Trainer {
     a_index: Vec<usize>,
 }
 
-fn to_bytes(m: impl Module, path: &Path) -> Result<Vec<u8>, GanError> {
+fn to_bytes<M: Module>(m: M, path: &Path) -> Result<Vec<u8>, GanError> {
+    let tag = module_tag(&m);
     m.into_record()
         .into_bytes()
-        .map(|b| b.to_vec())
+        .map(|b| ogm::io::seal(&b, &tag))
         .map_err(|e| GanError::weights(path, format!("{e:?}")))
 }
 
-/// Load weights saved by [`save_module`] into `m` (same architecture).
-pub fn load_module<M: Module>(m: M, path: &Path) -> Result<M, GanError> {
+/// The fingerprint a weight file is sealed with: the module's type (without the backend) and
+/// its parameter count, so another network's file is refused before it is decoded.
+pub fn module_tag<M: Module>(m: &M) -> String {
+    let ty = std::any::type_name::<M>();
+    let ty = ty.split('<').next().unwrap_or(ty);
+    let ty = ty.rsplit("::").next().unwrap_or(ty);
+    format!("{ty}/{}", m.num_params())
+}
+
+/// The fingerprint of the optimizer state of module `m` (`optim_g.bpk` belongs to the
+/// generator it was trained with).
+pub fn optimizer_tag<M: Module>(role: &str, m: &M) -> String {
+    format!("optimizer {role} of {}", module_tag(m))
+}
+
+/// A sealed file's payload, checked against `tag`.
+fn read_sealed(path: &Path, tag: &str) -> Result<Vec<u8>, GanError> {
     let bytes = std::fs::read(path).map_err(|e| GanError::io(path, e))?;
+    Ok(ogm::io::unseal(&bytes, tag, path)?.to_vec())
+}
+
+/// Load weights saved by [`save_module`] into `m` (same architecture); the file's checksum and
+/// network fingerprint are checked first.
+pub fn load_module<M: Module>(m: M, path: &Path) -> Result<M, GanError> {
+    let bytes = read_sealed(path, &module_tag(&m))?;
     let rec = ModuleRecord::from_bytes(Bytes::from_bytes_vec(bytes))
         .map_err(|e| GanError::weights(path, format!("{e:?}")))?;
     m.try_load_record(rec)
@@ -530,16 +570,16 @@ impl Trainer {
         save_module(&self.g, &tmp.join("generator.bpk"))?;
         save_module(&self.d, &tmp.join("discriminator.bpk"))?;
         save_module(&self.f, &tmp.join("patch_f.bpk"))?;
-        for (name, o) in [
-            ("optim_g.bpk", &self.opt_g),
-            ("optim_d.bpk", &self.opt_d),
-            ("optim_f.bpk", &self.opt_f),
+        for (name, o, tag) in [
+            ("optim_g.bpk", &self.opt_g, optimizer_tag("g", &self.g)),
+            ("optim_d.bpk", &self.opt_d, optimizer_tag("d", &self.d)),
+            ("optim_f.bpk", &self.opt_f, optimizer_tag("f", &self.f)),
         ] {
             let p = tmp.join(name);
             let bytes = o
                 .into_bytes()
                 .map_err(|e| GanError::weights(&p, format!("{e:?}")))?;
-            write_atomic(&p, &bytes)?;
+            write_atomic(&p, &ogm::io::seal(&bytes, &tag))?;
         }
         let cfg =
             serde_json::to_vec_pretty(&self.cfg).map_err(|e| GanError::Shape(e.to_string()))?;
@@ -591,9 +631,12 @@ impl Trainer {
         t.g = load_module(t.g, &dir.join("generator.bpk"))?;
         t.d = load_module(t.d, &dir.join("discriminator.bpk"))?;
         t.f = load_module(t.f, &dir.join("patch_f.bpk"))?;
-        let load_opt = |o: ModuleOptimizer, name: &str| -> Result<ModuleOptimizer, GanError> {
+        let load_opt = |o: ModuleOptimizer,
+                        name: &str,
+                        tag: String|
+         -> Result<ModuleOptimizer, GanError> {
             let p = dir.join(name);
-            let b = std::fs::read(&p).map_err(|e| GanError::io(&p, e))?;
+            let b = read_sealed(&p, &tag)?;
             o.from_bytes(Bytes::from_bytes_vec(b))
                 .map_err(|e| GanError::weights(&p, format!("{e:?}")))
         };
@@ -604,9 +647,9 @@ impl Trainer {
                 .with_epsilon(t.cfg.adam_eps as f32)
                 .init()
         };
-        t.opt_g = load_opt(adam(), "optim_g.bpk")?;
-        t.opt_d = load_opt(adam(), "optim_d.bpk")?;
-        t.opt_f = load_opt(adam(), "optim_f.bpk")?;
+        t.opt_g = load_opt(adam(), "optim_g.bpk", optimizer_tag("g", &t.g))?;
+        t.opt_d = load_opt(adam(), "optim_d.bpk", optimizer_tag("d", &t.d))?;
+        t.opt_f = load_opt(adam(), "optim_f.bpk", optimizer_tag("f", &t.f))?;
         t.iter = st.iter;
         Ok(t)
     }

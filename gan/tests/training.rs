@@ -332,3 +332,49 @@ fn supervised_only_run_skips_d_and_nce() {
     .unwrap_err();
     assert!(err.contains("supervised_iters"), "{err}");
 }
+
+/// Issue 29: `--resume` with another network's optimizer state (or a damaged one) is refused
+/// by name, and a non-finite loss is seen.
+#[test]
+fn resume_refuses_a_wrong_or_damaged_optimizer_file() {
+    let _guard = lock();
+    let dir = tempfile::tempdir().unwrap();
+    write_dataset(dir.path());
+    let run = dir.path().join("run");
+    let data = Dataset::open(dir.path(), S).unwrap();
+    let mut t = Trainer::new(tiny(), data.clone(), dev()).unwrap();
+    t.step();
+    t.save_checkpoint(&run).unwrap();
+    drop(t);
+    let ck = run.join("checkpoint");
+    let good = std::fs::read(ck.join("optim_g.bpk")).unwrap();
+    // The discriminator's optimizer state in the generator's place.
+    std::fs::copy(ck.join("optim_d.bpk"), ck.join("optim_g.bpk")).unwrap();
+    let e = Trainer::resume(&run, None, data.clone(), dev()).err().unwrap().to_string();
+    assert!(e.contains("optim_g.bpk") && e.contains("another network"), "{e}");
+    // One flipped bit.
+    let mut bad = good.clone();
+    bad[good.len() / 3] ^= 4;
+    std::fs::write(ck.join("optim_g.bpk"), &bad).unwrap();
+    let e = Trainer::resume(&run, None, data.clone(), dev()).err().unwrap().to_string();
+    assert!(e.contains("optim_g.bpk") && e.contains("damaged"), "{e}");
+    std::fs::write(ck.join("optim_g.bpk"), &good).unwrap();
+    assert_eq!(Trainer::resume(&run, None, data, dev()).unwrap().iter, 1);
+}
+
+#[test]
+fn an_extreme_learning_rate_gives_a_non_finite_loss_that_is_flagged() {
+    let _guard = lock();
+    let dir = tempfile::tempdir().unwrap();
+    write_dataset(dir.path());
+    let data = Dataset::open(dir.path(), S).unwrap();
+    let cfg = GanConfig {
+        lr: 1e30,
+        ..tiny()
+    };
+    let mut t = Trainer::new(cfg, data, dev()).unwrap();
+    let flagged = (0..6).map(|_| t.step()).position(|l| !l.all_finite());
+    assert!(flagged.is_some(), "lr 1e30 should blow the losses up within 6 iterations");
+    let ok = gan::StepLosses::default();
+    assert!(ok.all_finite());
+}

@@ -115,6 +115,24 @@ impl GridMeta {
     }
 }
 
+/// The most cells a grid sized by a file or a config may have: 2^28 (1 GiB of `f32`). Sizes
+/// are checked against it before anything is allocated (docs/reliability.md).
+pub const MAX_CELLS: usize = 1 << 28;
+
+/// `Ok` when a `width × height` grid (sizes as computed, possibly huge or NaN) stays within
+/// [`MAX_CELLS`]; else the reason, for an error that names the file or key.
+pub fn check_cells(width: f64, height: f64) -> Result<(), String> {
+    let cells = width * height;
+    if width.is_finite() && height.is_finite() && width >= 0.0 && height >= 0.0 {
+        if cells <= MAX_CELLS as f64 {
+            return Ok(());
+        }
+    }
+    Err(format!(
+        "a {width:.0} × {height:.0} cell grid ({cells:.3e} cells) exceeds the limit of 2^28 = {MAX_CELLS} cells"
+    ))
+}
+
 /// A dense raster over [`GridMeta`], row-major with row 0 at the bottom (y up).
 #[derive(Clone, Debug, PartialEq)]
 pub struct Grid<T> {

@@ -9,6 +9,7 @@ mod map;
 mod out_dir;
 mod pixels;
 mod preview;
+mod seal;
 mod yaml;
 
 pub use error::MapIoError;
@@ -18,6 +19,7 @@ pub use map::{
 pub use out_dir::{
     Claim, LOCK, MARKER, OutDir, OutDirError, claim_out_dir, marker_kind, pid_alive, temp_file_pid,
 };
+pub use seal::{SEAL_LEN, SealError, seal, unseal};
 pub use preview::{Overlay, write_png_preview, write_png_preview_scaled};
 
 use std::path::{Path, PathBuf};

@@ -327,7 +327,14 @@ impl SimConfig {
             line: e.line(),
             message: e.to_string(),
         })?;
-        cfg.validate()?;
+        cfg.validate().map_err(|e| match e {
+            SimError::Config { key, message } => SimError::ConfigIn {
+                source_name: source.to_string(),
+                key,
+                message,
+            },
+            other => other,
+        })?;
         Ok(cfg)
     }
 
@@ -367,6 +374,46 @@ impl SimConfig {
             }
         };
         pos("resolution_m", self.resolution_m)?;
+        // Bounds of docs/reliability.md: every loop and grid sized by the config stays finite.
+        let within = |key: &str, v: f64, lo: f64, hi: f64| {
+            if (lo..=hi).contains(&v) {
+                Ok(())
+            } else {
+                Err(SimError::config(
+                    key,
+                    format!("expected {lo} to {hi}, got {v}"),
+                ))
+            }
+        };
+        within("resolution_m", self.resolution_m, 1e-3, 1.0)?;
+        within("robot.substep_m", self.robot.substep_m, 1e-4, 10.0)?;
+        within("robot.substep_deg", self.robot.substep_deg, 1e-3, 360.0)?;
+        within("robot.step_m", self.robot.step_m, 0.0, 100.0)?;
+        within("robot.radius_m", self.robot.radius_m, 0.0, 100.0)?;
+        if self.robot.step_m / self.robot.substep_m > 1e5
+            || self.robot.turn_deg / self.robot.substep_deg > 1e5
+        {
+            return Err(SimError::config(
+                "robot.substep_m/substep_deg",
+                format!(
+                    "more than 100000 sub-steps per action (step {} m / {} m, turn {}° / {}°)",
+                    self.robot.step_m,
+                    self.robot.substep_m,
+                    self.robot.turn_deg,
+                    self.robot.substep_deg
+                ),
+            ));
+        }
+        if self.max_cells > ogm::MAX_CELLS as u64 {
+            return Err(SimError::config(
+                "max_cells",
+                format!(
+                    "expected at most 2^28 = {}, got {}",
+                    ogm::MAX_CELLS,
+                    self.max_cells
+                ),
+            ));
+        }
         if self.engine == Engine::Pseudoslam {
             let m2p = 1.0 / self.resolution_m;
             if (m2p - m2p.round()).abs() > 1e-6 {

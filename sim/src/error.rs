@@ -5,6 +5,12 @@ use thiserror::Error;
 pub enum SimError {
     #[error("config key `{key}`: {message}")]
     Config { key: String, message: String },
+    #[error("{source_name}: key `{key}`: {message}")]
+    ConfigIn {
+        source_name: String,
+        key: String,
+        message: String,
+    },
     #[error("{source_name}: line {line}: invalid simulator config: {message}")]
     Parse {
         source_name: String,

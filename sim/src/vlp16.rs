@@ -278,15 +278,33 @@ impl Default for Vlp16Config {
 impl Vlp16Config {
     /// Checks rings, azimuth step and ranges.
     pub fn validate(&self) -> Result<(), Vlp16Error> {
-        if self.rings == 0 || !(self.azimuth_step_deg > 0.0 && self.azimuth_step_deg <= 360.0) {
+        // Bounded so a sweep stays within 128 × 36 000 beams (docs/reliability.md).
+        if !(1..=128).contains(&self.rings)
+            || !(self.azimuth_step_deg >= 0.01 && self.azimuth_step_deg <= 360.0)
+        {
             return Err(Vlp16Error::Config(format!(
-                "rings {} must be ≥ 1 and azimuth_step_deg {} in (0, 360]",
+                "rings {} must be in 1..=128 and azimuth_step_deg {} in [0.01, 360]",
                 self.rings, self.azimuth_step_deg
             )));
         }
-        if !(self.range_sigma >= 0.0 && self.range_min >= 0.0 && self.range_max > self.range_min) {
+        let elev = -90.0..=90.0;
+        if !(elev.contains(&self.min_elevation_deg)
+            && elev.contains(&self.max_elevation_deg)
+            && self.min_elevation_deg <= self.max_elevation_deg)
+        {
             return Err(Vlp16Error::Config(format!(
-                "need range_sigma ≥ 0 and 0 ≤ range_min < range_max (got {}, {}, {})",
+                "need -90 ≤ min_elevation_deg ≤ max_elevation_deg ≤ 90 (got {}, {})",
+                self.min_elevation_deg, self.max_elevation_deg
+            )));
+        }
+        if !(self.range_sigma >= 0.0
+            && self.range_sigma <= 10.0
+            && self.range_min >= 0.0
+            && self.range_max > self.range_min
+            && self.range_max <= 1000.0)
+        {
+            return Err(Vlp16Error::Config(format!(
+                "need 0 ≤ range_sigma ≤ 10 and 0 ≤ range_min < range_max ≤ 1000 (got {}, {}, {})",
                 self.range_sigma, self.range_min, self.range_max
             )));
         }

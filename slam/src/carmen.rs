@@ -103,6 +103,7 @@ pub fn parse_log(
     opts: &ReadOptions,
 ) -> Result<CarmenLog, CarmenError> {
     let mut log = CarmenLog::default();
+    let mut first_pose = None;
     for (i, line) in reader.lines().enumerate() {
         let lineno = i + 1;
         let line = line.map_err(|e| CarmenError::Line {
@@ -138,6 +139,9 @@ pub fn parse_log(
                 .push(parse_rawlaser(&fields, last_odom).map_err(err)?),
             _ => log.skipped += 1,
         }
+        if let Some(s) = log.scans.last().filter(|_| kind != "ODOM") {
+            check_span(&mut first_pose, s.odom).map_err(err)?;
+        }
     }
     Ok(log)
 }
@@ -164,6 +168,85 @@ fn num(fields: &[&str], i: usize, what: &str) -> Result<f64, String> {
             fields[0]
         ))
     }
+}
+
+/// The largest |coordinate| (metres) and |heading| (radians) a log's pose may have.
+pub const MAX_COORD_M: f64 = 1e5;
+pub const MAX_HEADING_RAD: f64 = 1e4;
+/// The largest span (metres, in x and in y) of a log's scan poses: building and campus logs
+/// span hundreds of metres; a pose kilometres away is a damaged line.
+pub const MAX_SPAN_M: f64 = 5000.0;
+
+/// A pose field: finite and within [`MAX_COORD_M`] (or [`MAX_HEADING_RAD`] for `theta`).
+fn coord(fields: &[&str], i: usize, what: &str) -> Result<f64, String> {
+    let v = num(fields, i, what)?;
+    let bound = if what.ends_with("theta") {
+        MAX_HEADING_RAD
+    } else {
+        MAX_COORD_M
+    };
+    if v.abs() > bound {
+        return Err(format!(
+            "{}: field {i} ({what}) is {v}, beyond the limit of ±{bound}",
+            fields[0]
+        ));
+    }
+    Ok(v)
+}
+
+fn pose(fields: &[&str], i: usize, names: [&str; 3]) -> Result<Pose2, String> {
+    Ok(Pose2::new(
+        coord(fields, i, names[0])?,
+        coord(fields, i + 1, names[1])?,
+        coord(fields, i + 2, names[2])?,
+    ))
+}
+
+/// Refuse a scan pose farther than [`MAX_SPAN_M`] from the first one, naming its line.
+fn check_span(first: &mut Option<Pose2>, p: Pose2) -> Result<(), String> {
+    let f = *first.get_or_insert(p);
+    let (dx, dy) = ((p.x - f.x).abs(), (p.y - f.y).abs());
+    if dx > MAX_SPAN_M || dy > MAX_SPAN_M {
+        return Err(format!(
+            "pose ({}, {}) is {:.0} m from the log's first pose ({}, {}); the limit is {MAX_SPAN_M} m",
+            p.x,
+            p.y,
+            dx.max(dy),
+            f.x,
+            f.y
+        ));
+    }
+    Ok(())
+}
+
+/// `Ok` when a map covering every scan pose (plus `reach` metres around) at `resolution` stays
+/// within [`ogm::MAX_CELLS`]; else why not, naming the log.
+pub fn check_extent(
+    scans: &[LaserScan],
+    resolution: f64,
+    reach: f64,
+    path: &Path,
+) -> Result<(), CarmenError> {
+    let mut lo = (f64::INFINITY, f64::INFINITY);
+    let mut hi = (f64::NEG_INFINITY, f64::NEG_INFINITY);
+    for s in scans {
+        lo = (lo.0.min(s.odom.x), lo.1.min(s.odom.y));
+        hi = (hi.0.max(s.odom.x), hi.1.max(s.odom.y));
+    }
+    if scans.is_empty() {
+        return Ok(());
+    }
+    let w = (hi.0 - lo.0 + 2.0 * reach) / resolution;
+    let h = (hi.1 - lo.1 + 2.0 * reach) / resolution;
+    ogm::check_cells(w, h).map_err(|why| CarmenError::Line {
+        path: path.to_path_buf(),
+        line: 0,
+        message: format!(
+            "the scans span {:.1} × {:.1} m (+ {reach} m of range each side) at {resolution} m/cell: {why}",
+            hi.0 - lo.0,
+            hi.1 - lo.1
+        ),
+    })
 }
 
 fn count(fields: &[&str], i: usize, what: &str) -> Result<usize, String> {
@@ -197,7 +280,7 @@ fn ranges(fields: &[&str], start: usize, n: usize) -> Result<Vec<f32>, String> {
 
 fn parse_odom(f: &[&str]) -> Result<(f64, Pose2), String> {
     need(f, 10, "x y theta tv rv accel ipc_ts host logger_ts")?;
-    let pose = Pose2::new(num(f, 1, "x")?, num(f, 2, "y")?, num(f, 3, "theta")?);
+    let pose = pose(f, 1, ["x", "y", "theta"])?;
     Ok((num(f, 7, "ipc_timestamp")?, pose))
 }
 
@@ -221,11 +304,7 @@ fn parse_flaser(f: &[&str], opts: &ReadOptions) -> Result<LaserScan, String> {
         angle_min: -std::f64::consts::FRAC_PI_2,
         angle_increment: res,
         range_max: opts.flaser_range_max,
-        odom: Pose2::new(
-            num(f, 2 + n, "x")?,
-            num(f, 3 + n, "y")?,
-            num(f, 4 + n, "theta")?,
-        ),
+        odom: pose(f, 2 + n, ["x", "y", "theta"])?,
         timestamp: num(f, 8 + n, "ipc_timestamp")?,
     })
 }
@@ -265,11 +344,7 @@ fn parse_robotlaser(f: &[&str]) -> Result<LaserScan, String> {
         k + 14,
         "… laser_x laser_y laser_theta robot_x robot_y robot_theta tv rv fwd side turn ipc_ts host logger_ts",
     )?;
-    scan.odom = Pose2::new(
-        num(f, k, "laser_x")?,
-        num(f, k + 1, "laser_y")?,
-        num(f, k + 2, "laser_theta")?,
-    );
+    scan.odom = pose(f, k, ["laser_x", "laser_y", "laser_theta"])?;
     scan.timestamp = num(f, k + 11, "ipc_timestamp")?;
     Ok(scan)
 }

@@ -204,9 +204,10 @@ impl MapperConfig {
 
     pub fn validate(&self) -> Result<(), String> {
         let bad = |k: &str, want: &str| Err(format!("key {k}: expected {want}"));
-        if !(self.resolution > 0.0 && self.resolution < 10.0) {
-            return bad("resolution", "a cell size in metres, 0 < r < 10");
+        if !(self.resolution >= MIN_RESOLUTION_M && self.resolution < 10.0) {
+            return bad("resolution", "a cell size in metres, 0.01 <= r < 10");
         }
+        self.check_bounds()?;
         if !(self.hit_probability > 0.5 && self.hit_probability < 1.0) {
             return bad("hit_probability", "0.5 < p < 1");
         }
@@ -240,6 +241,44 @@ impl MapperConfig {
         self.global_refinement.validate()
     }
 
+    /// Every length and search of the config within the limits of docs/reliability.md, so no
+    /// allocation or loop is sized by an unchecked number.
+    fn check_bounds(&self) -> Result<(), String> {
+        let length = |k: &str, v: f64, max: f64| -> Result<(), String> {
+            if v.is_finite() && (0.0..=max).contains(&v) {
+                Ok(())
+            } else {
+                Err(format!("key {k}: expected 0 to {max} m, found {v}"))
+            }
+        };
+        length("min_range", self.min_range, MAX_RANGE_M)?;
+        length("max_range", self.max_range, MAX_RANGE_M)?;
+        length("max_free_ray", self.max_free_ray, MAX_RANGE_M)?;
+        length("voxel_filter_size", self.voxel_filter_size, 10.0)?;
+        let r = self.resolution;
+        check_search("correlative", &self.correlative, r)?;
+        check_search("rescue", &self.rescue, r)?;
+        let s = &self.loop_closure.search;
+        let bnb = CorrelativeParams {
+            linear_search_window: s.linear_search_window,
+            angular_search_window: s.angular_search_window,
+            max_step_range: s.max_step_range,
+            ..CorrelativeParams::default()
+        };
+        check_search("loop_closure.search", &bnb, r)?;
+        if s.branch_and_bound_depth > 16 {
+            return Err(format!(
+                "key loop_closure.search.branch_and_bound_depth: expected at most 16, found {}",
+                s.branch_and_bound_depth
+            ));
+        }
+        length(
+            "loop_closure.max_constraint_distance",
+            self.loop_closure.max_constraint_distance,
+            MAX_RANGE_M,
+        )
+    }
+
     fn logodds(&self) -> LogOddsParams {
         LogOddsParams {
             p_hit: self.hit_probability,
@@ -255,6 +294,47 @@ impl MapperConfig {
             free: self.free_threshold,
         }
     }
+}
+
+/// The finest mapper cell size (metres).
+pub const MIN_RESOLUTION_M: f64 = 0.01;
+/// The longest range, free ray or search distance (metres) a config may give.
+pub const MAX_RANGE_M: f64 = 1000.0;
+/// The most poses one correlative or branch-and-bound search may score.
+pub const MAX_SEARCH_CANDIDATES: f64 = 1e8;
+
+/// A search window within bounds: ± 100 m, ± π, and at most [`MAX_SEARCH_CANDIDATES`] poses
+/// at cell size `resolution` (the angular step is one cell of arc at `max_step_range`).
+fn check_search(key: &str, p: &CorrelativeParams, resolution: f64) -> Result<(), String> {
+    let (lin, ang, range) = (
+        p.linear_search_window,
+        p.angular_search_window,
+        p.max_step_range,
+    );
+    if !(lin.is_finite() && (0.0..=100.0).contains(&lin)) {
+        return Err(format!(
+            "key {key}.linear_search_window: expected 0 to 100 m, found {lin}"
+        ));
+    }
+    if !(ang.is_finite() && (0.0..=std::f64::consts::PI).contains(&ang)) {
+        return Err(format!(
+            "key {key}.angular_search_window: expected 0 to π rad, found {ang}"
+        ));
+    }
+    if !(range.is_finite() && range > 0.0 && range <= MAX_RANGE_M) {
+        return Err(format!(
+            "key {key}.max_step_range: expected 0 < r <= {MAX_RANGE_M} m, found {range}"
+        ));
+    }
+    let side = 2.0 * (lin / resolution).ceil() + 1.0;
+    let angles = 2.0 * (ang * range / resolution).ceil() + 1.0;
+    let n = side * side * angles;
+    if n > MAX_SEARCH_CANDIDATES {
+        return Err(format!(
+            "key {key}: the window (± {lin} m, ± {ang} rad at {resolution} m/cell) is {n:.3e} candidate poses, over the limit of {MAX_SEARCH_CANDIDATES:e}"
+        ));
+    }
+    Ok(())
 }
 
 /// Loop-closure batches at least this large are searched on rayon's pool.

@@ -34,8 +34,8 @@ pub struct CleanFlags {
     /// native tiles).
     #[arg(long)]
     resize: bool,
-    /// Tile overlap as a fraction of the tile side (with --tiled).
-    #[arg(long, default_value_t = 0.5)]
+    /// Tile overlap as a fraction of the tile side (with --tiled), 0 to 0.9.
+    #[arg(long, default_value_t = 0.5, value_parser = overlap_fraction)]
     overlap: f64,
     /// Floating-cell removal before the generator: known cells with at most this many equal
     /// 4-neighbours become unknown (the paper: 2). Off by default: on 5 cm maps it erases
@@ -68,6 +68,16 @@ impl CleanFlags {
             overlap: self.overlap,
             ..CleanOptions::default()
         }
+    }
+}
+
+/// `--overlap`: a fraction of the tile side in [0, 0.9] (1 would never advance a tile).
+fn overlap_fraction(s: &str) -> Result<f64, String> {
+    let v: f64 = s.parse().map_err(|e| format!("{s:?}: {e}"))?;
+    if (0.0..=0.9).contains(&v) {
+        Ok(v)
+    } else {
+        Err(format!("{v}: expected a fraction of the tile side from 0 to 0.9"))
     }
 }
 

@@ -36,6 +36,11 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         "give --relations FILE and/or --reference TRAJ"
     );
     let traj = Trajectory::read(&args.trajectory)?;
+    anyhow::ensure!(
+        traj.len() > 0,
+        "{}: no poses (expected TUM `t x y z qx qy qz qw` or CSV lines)",
+        args.trajectory.display()
+    );
     let mut out = serde_json::json!({ "trajectory": args.trajectory.display().to_string(), "poses": traj.len() });
     if let Some(rel) = &args.relations {
         let rels = read_relations(rel)?;
@@ -56,7 +61,13 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         });
     }
     if let Some(reference) = &args.reference {
+        let reference_path = reference;
         let reference = Trajectory::read(reference)?;
+        anyhow::ensure!(
+            reference.len() > 0,
+            "{}: no poses in the reference trajectory",
+            reference_path.display()
+        );
         let a = ate(&traj, &reference, args.tolerance)?;
         if !args.json {
             println!("ATE after SE(2) alignment over {} pairs:", a.pairs);

@@ -53,9 +53,10 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     )?;
     if jobs.is_empty() {
         anyhow::bail!(
-            "{}: no plans in split {:?}",
+            "{}: no plans in split {:?}{}",
             args.plans.display(),
-            args.split
+            args.split,
+            crate::cmd::train_agent::unreadable_note(&failures)
         );
     }
     let _out = crate::cmd::claim_out(&args.out, "generate", args.force)?;

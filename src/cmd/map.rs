@@ -159,6 +159,8 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         scans.truncate(n);
     }
     anyhow::ensure!(!scans.is_empty(), "{}: no laser scans", args.log.display());
+    let reach = cfg.max_range.max(cfg.max_free_ray) + 1.0;
+    slam::carmen::check_extent(&scans, cfg.resolution, reach, &args.log)?;
     if args.add_odometry_noise {
         noise.perturb_scans(&mut scans);
     }

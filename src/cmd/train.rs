@@ -73,6 +73,10 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let mut last = None;
     while trainer.iter < total {
         let l = trainer.step();
+        if !l.all_finite() {
+            pb.abandon();
+            return Err(non_finite(&args, &l));
+        }
         let c = &trainer.cfg;
         if l.iter % c.log_every.max(1) == 0 || l.iter == total {
             append_jsonl(&losses, &l)?;
@@ -141,3 +145,20 @@ fn refuse_restart(args: &Args, cfg: &GanConfig) -> anyhow::Result<()> {
     Ok(())
 }
 
+/// A non-finite loss stops the run: the weights it updated are unusable, so nothing more is
+/// written and the last checkpoint (if any) stays as it was.
+fn non_finite(args: &Args, l: &gan::StepLosses) -> anyhow::Error {
+    let kept = match std::fs::read_to_string(args.out.join("checkpoint").join("state.json")) {
+        Ok(s) => format!("the last good checkpoint ({}) is kept in {}", s.trim(), args.out.join("checkpoint").display()),
+        Err(_) => "no checkpoint had been written yet".to_string(),
+    };
+    anyhow::anyhow!(
+        "iteration {}: a loss is not finite (D {}, G_GAN {}, NCE_X {}, NCE_Y {}, paired {}); training stopped (lower the learning rate or the init gain); {kept}",
+        l.iter,
+        l.d,
+        l.g_gan,
+        l.nce_x,
+        l.nce_y,
+        l.paired
+    )
+}

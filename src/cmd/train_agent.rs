@@ -57,7 +57,13 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             cfg.total_steps = t;
         }
         let sim_path = cfg.sim_path(&args.config);
-        let sim_cfg = sim::SimConfig::load(&sim_path)?;
+        let sim_cfg = sim::SimConfig::load(&sim_path).with_context(|| {
+            format!(
+                "{}: key `sim` names {}",
+                args.config.display(),
+                sim_path.display()
+            )
+        })?;
         let saved = args.out.join("checkpoint").join("state.json");
         anyhow::ensure!(
             args.force || !saved.is_file(),
@@ -117,10 +123,27 @@ pub(crate) fn load_plans(
 ) -> anyhow::Result<(Vec<houseexpo::Plan>, usize)> {
     let (jobs, unreadable) = select_plans(path, split, limit, 0.1)?;
     let plans: Vec<houseexpo::Plan> = jobs.into_iter().map(|j| j.plan).collect();
-    anyhow::ensure!(!plans.is_empty(), "{}: no {split:?} plans", path.display());
+    anyhow::ensure!(
+        !plans.is_empty(),
+        "{}: no {split:?} plans{}",
+        path.display(),
+        unreadable_note(&unreadable)
+    );
     Ok((plans, unreadable.len()))
 }
 
+/// When no plan could be used, why the unreadable ones were refused (the first one's error).
+pub(crate) fn unreadable_note(failures: &[agent::generate::Failure]) -> String {
+    match failures.first() {
+        None => String::new(),
+        Some(f) => format!(
+            " ({} unreadable; the first, {}: {})",
+            failures.len(),
+            f.plan,
+            f.error
+        ),
+    }
+}
 
 fn append_jsonl(path: &std::path::Path, v: &UpdateLog) -> anyhow::Result<()> {
     use std::io::Write;

@@ -321,19 +321,39 @@ fn read(path: &Path) -> Result<Vec<u8>, AgentError> {
     })
 }
 
-/// Save a module as burnpack, atomically.
-pub fn save_module(m: &impl Module, path: &Path) -> Result<(), AgentError> {
+/// The fingerprint a weight file is sealed with (`ogm::io::seal`): the module's type without
+/// its backend, and its parameter count.
+pub fn module_tag<M: Module>(m: &M) -> String {
+    let ty = std::any::type_name::<M>();
+    let ty = ty.split('<').next().unwrap_or(ty);
+    let ty = ty.rsplit("::").next().unwrap_or(ty);
+    format!("{ty}/{}", m.num_params())
+}
+
+fn optimizer_tag<M: Module>(m: &M) -> String {
+    format!("optimizer of {}", module_tag(m))
+}
+
+/// A sealed file's payload, checked against `tag`.
+fn read_sealed(path: &Path, tag: &str) -> Result<Vec<u8>, AgentError> {
+    let bytes = read(path)?;
+    Ok(ogm::io::unseal(&bytes, tag, path)?.to_vec())
+}
+
+/// Save a module as burnpack with its checksum trailer, atomically.
+pub fn save_module<M: Module>(m: &M, path: &Path) -> Result<(), AgentError> {
     let bytes = m
         .clone()
         .into_record()
         .into_bytes()
         .map_err(|e| weights_err(path, e))?;
-    write(path, &bytes)
+    write(path, &ogm::io::seal(&bytes, &module_tag(m)))
 }
 
-/// Load burnpack weights into `m` (same architecture).
+/// Load burnpack weights into `m` (same architecture), checksum and fingerprint checked first.
 pub fn load_module<M: Module>(m: M, path: &Path) -> Result<M, AgentError> {
-    let rec = ModuleRecord::from_bytes(Bytes::from_bytes_vec(read(path)?))
+    let bytes = read_sealed(path, &module_tag(&m))?;
+    let rec = ModuleRecord::from_bytes(Bytes::from_bytes_vec(bytes))
         .map_err(|e| weights_err(path, e))?;
     m.try_load_record(rec).map_err(|e| weights_err(path, e))
 }
@@ -611,6 +631,7 @@ impl PpoTrainer {
         save_module(&self.net, &tmp.join("policy.bpk"))?;
         let p = tmp.join("optim.bpk");
         let bytes = self.opt.into_bytes().map_err(|e| weights_err(&p, e))?;
+        let bytes = ogm::io::seal(&bytes, &optimizer_tag(&self.net));
         write(&p, &bytes)?;
         write(&tmp.join("config.json"), &to_json(&self.cfg))?;
         write(&tmp.join("sim.json"), &to_json(&self.sim_cfg))?;
@@ -662,8 +683,9 @@ impl PpoTrainer {
         let mut t = PpoTrainer::new(cfg, sim_cfg, plans, dev)?;
         t.net = load_module(t.net, &ck.join("policy.bpk"))?;
         let p = ck.join("optim.bpk");
+        let bytes = read_sealed(&p, &optimizer_tag(&t.net))?;
         t.opt = Self::adam(&t.cfg)
-            .from_bytes(Bytes::from_bytes_vec(read(&p)?))
+            .from_bytes(Bytes::from_bytes_vec(bytes))
             .map_err(|e| weights_err(&p, e))?;
         t.updates = st.updates;
         t.steps = st.steps;

@@ -21,8 +21,13 @@ pub enum MapIoError {
         at: String,
         problem: String,
     },
-    #[error("{}: key `image` names {}, which does not exist", yaml.display(), image.display())]
-    MissingImage { yaml: PathBuf, image: PathBuf },
+    #[error("{}: key `image` names {}, which {why}", yaml.display(), image.display())]
+    MissingImage {
+        yaml: PathBuf,
+        image: PathBuf,
+        /// "does not exist", or "is not a regular file" (a folder, a device).
+        why: &'static str,
+    },
     #[error("{}: {problem}", path.display())]
     Image { path: PathBuf, problem: String },
     #[error("{}: {problem}", path.display())]

@@ -124,23 +124,49 @@ impl MapFile {
     }
 }
 
+/// The largest map YAML read (map_server files are a few hundred bytes).
+const MAX_YAML_BYTES: u64 = 1 << 20;
+
 fn read(path: &Path) -> Result<Vec<u8>, MapIoError> {
     std::fs::read(path).map_err(|e| MapIoError::io("cannot read", path, e))
+}
+
+/// Read a YAML, at most [`MAX_YAML_BYTES`] (a device such as /dev/zero ends there).
+fn read_yaml(path: &Path) -> Result<Vec<u8>, MapIoError> {
+    use std::io::Read as _;
+    let f = std::fs::File::open(path).map_err(|e| MapIoError::io("cannot read", path, e))?;
+    let mut bytes = Vec::new();
+    f.take(MAX_YAML_BYTES + 1)
+        .read_to_end(&mut bytes)
+        .map_err(|e| MapIoError::io("cannot read", path, e))?;
+    if bytes.len() as u64 > MAX_YAML_BYTES {
+        return Err(MapIoError::invalid(
+            path,
+            format!("longer than {MAX_YAML_BYTES} bytes; not a map_server YAML"),
+        ));
+    }
+    Ok(bytes)
 }
 
 /// Load a map_server YAML and its image as Nav2 does.
 pub fn load_map(yaml_path: impl AsRef<Path>) -> Result<MapFile, MapIoError> {
     let yaml_path = yaml_path.as_ref();
-    let bytes = read(yaml_path)?;
+    let bytes = read_yaml(yaml_path)?;
     let text = String::from_utf8(bytes).map_err(|e| MapIoError::YamlSyntax {
         path: yaml_path.to_path_buf(),
         message: format!("not UTF-8 text (byte {})", e.utf8_error().valid_up_to()),
     })?;
     let y = yaml::parse(yaml_path, &text)?;
     if !y.image.is_file() {
+        let why = if y.image.exists() {
+            "is not a regular file"
+        } else {
+            "does not exist"
+        };
         return Err(MapIoError::MissingImage {
             yaml: yaml_path.to_path_buf(),
             image: y.image,
+            why,
         });
     }
     let mut map = load_image_as_map(&y.image, &y.params).map_err(|e| match e {

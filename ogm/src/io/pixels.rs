@@ -124,12 +124,29 @@ fn decode_pgm(path: &Path, bytes: &[u8]) -> Result<Pixels, MapIoError> {
     }
     let n = width
         .checked_mul(height)
-        .filter(|&n| n <= (1 << 32))
+        .filter(|&n| n <= crate::MAX_CELLS as u64)
         .ok_or_else(|| {
-            MapIoError::image(path, format!("PGM header: {width}×{height} is too large"))
+            MapIoError::image(
+                path,
+                format!(
+                    "PGM header: {width}×{height} is more than the limit of 2^28 = {} cells",
+                    crate::MAX_CELLS
+                ),
+            )
         })? as usize;
+    // A P2 value takes at least two bytes (a digit and a separator): checked before allocating.
+    if ascii && n > bytes.len().saturating_sub(h.pos) / 2 {
+        return Err(MapIoError::image(
+            path,
+            format!(
+                "truncated P2 PGM: {width}×{height} needs {n} grey values, the file has only {} bytes after the header",
+                bytes.len().saturating_sub(h.pos)
+            ),
+        ));
+    }
     let max = maxval as u16;
-    let mut data = Vec::with_capacity(n);
+    // Every pixel takes at least one byte of the file: the allocation follows the bytes present.
+    let mut data = Vec::with_capacity(n.min(bytes.len()));
     if ascii {
         for i in 0..n {
             let v = h.number().ok_or_else(|| {

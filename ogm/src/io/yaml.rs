@@ -89,7 +89,37 @@ fn key_line(text: &str, key: &str) -> Option<usize> {
         .map(|i| i + 1)
 }
 
+/// Counts alias events (`*name`) without building the document.
+struct AliasCount(usize);
+
+impl yaml_rust2::parser::EventReceiver for AliasCount {
+    fn on_event(&mut self, ev: yaml_rust2::Event) {
+        if matches!(ev, yaml_rust2::Event::Alias(_)) {
+            self.0 += 1;
+        }
+    }
+}
+
+/// A map_server YAML never needs aliases, and expanding them can take memory exponential in the
+/// file's size (a "billion laughs"), so a file with any is refused before it is built.
+fn refuse_aliases(path: &Path, text: &str) -> Result<(), MapIoError> {
+    let mut count = AliasCount(0);
+    // Syntax errors are reported by the full parse that follows.
+    let _ = yaml_rust2::parser::Parser::new_from_str(text).load(&mut count, true);
+    if count.0 > 0 {
+        return Err(MapIoError::YamlSyntax {
+            path: path.to_path_buf(),
+            message: format!(
+                "{} alias(es) (*name): aliases are not accepted in a map YAML",
+                count.0
+            ),
+        });
+    }
+    Ok(())
+}
+
 pub(crate) fn parse(path: &Path, text: &str) -> Result<MapYaml, MapIoError> {
+    refuse_aliases(path, text)?;
     let docs = YamlLoader::load_from_str(text).map_err(|e| MapIoError::YamlSyntax {
         path: path.to_path_buf(),
         message: e.to_string(),

@@ -302,6 +302,7 @@ pub fn parse_ply(bytes: &[u8], path: &Path) -> Result<Vec<Point>, CloudError> {
             .ok_or_else(|| fmt_err(path, format!("PLY vertex element has no '{axis}' property")))
     };
     let axes = [find("x")?, find("y")?, find("z")?];
+    check_ply_counts(&elements, bytes.len() - body, format == 0, path)?;
     let mut points = Vec::with_capacity(elements[vi].count);
     if format == 0 {
         let text = std::str::from_utf8(&bytes[body..])
@@ -576,7 +577,9 @@ pub fn parse_pcd(bytes: &[u8], path: &Path) -> Result<Vec<Point>, CloudError> {
     }
     let n = match (npoints, width) {
         (Some(p), _) => p,
-        (None, Some(w)) => w * height,
+        (None, Some(w)) => w.checked_mul(height).ok_or_else(|| {
+            fmt_err(path, format!("PCD header: WIDTH {w} × HEIGHT {height} overflows"))
+        })?,
         _ => return Err(fmt_err(path, "PCD header has neither POINTS nor WIDTH")),
     };
     let axis = |a: &str| {
@@ -589,11 +592,24 @@ pub fn parse_pcd(bytes: &[u8], path: &Path) -> Result<Vec<Point>, CloudError> {
     // Byte offset of each field inside one point record.
     let mut offsets = Vec::new();
     let mut stride = 0usize;
+    let mut values = 0usize;
     for f in &fields {
         offsets.push(stride);
-        stride += f.ty.size() * f.count;
+        stride = f
+            .count
+            .checked_mul(f.ty.size())
+            .and_then(|b| stride.checked_add(b))
+            .filter(|&b| b <= 1 << 20)
+            .ok_or_else(|| {
+                fmt_err(
+                    path,
+                    format!("PCD header: field '{}' COUNT {} makes a point record larger than 1 MiB", f.name, f.count),
+                )
+            })?;
+        values += f.count;
     }
     let data = &bytes[body..];
+    check_pcd_points(n, stride, values, data_kind, data.len(), path)?;
     match data_kind {
         "ascii" => {
             let text = std::str::from_utf8(data)
@@ -703,6 +719,71 @@ pub fn parse_pcd(bytes: &[u8], path: &Path) -> Result<Vec<Point>, CloudError> {
         other => Err(fmt_err(
             path,
             format!("PCD DATA '{other}' unsupported (expected ascii, binary or binary_compressed)"),
+        )),
+    }
+}
+
+/// Every PLY element's rows must fit in the body: a row takes at least its fixed scalar bytes
+/// (binary; a list at least its count) or two characters per property (ascii). So no header
+/// count sizes an allocation beyond the bytes present.
+fn check_ply_counts(
+    elements: &[PlyElement],
+    body_len: usize,
+    ascii: bool,
+    path: &Path,
+) -> Result<(), CloudError> {
+    let mut need = 0usize;
+    for el in elements {
+        let row: usize = el
+            .props
+            .iter()
+            .map(|p| match (ascii, p) {
+                (true, _) => 2,
+                (false, PlyProp::Scalar(_, s)) => s.size(),
+                (false, PlyProp::List(c, _)) => c.size(),
+            })
+            .sum::<usize>()
+            .max(1);
+        need = el
+            .count
+            .checked_mul(row)
+            .and_then(|b| need.checked_add(b))
+            .filter(|&b| b <= body_len)
+            .ok_or_else(|| {
+                fmt_err(
+                    path,
+                    format!(
+                        "PLY header: element '{}' declares {} rows of at least {row} bytes, but the body has only {body_len} bytes",
+                        el.name, el.count
+                    ),
+                )
+            })?;
+    }
+    Ok(())
+}
+
+/// PCD `n` points of `stride` bytes must fit in the body (ascii: two characters per value;
+/// binary_compressed: LZF expands at most ~100×), before anything is allocated.
+fn check_pcd_points(
+    n: usize,
+    stride: usize,
+    values: usize,
+    kind: &str,
+    body_len: usize,
+    path: &Path,
+) -> Result<(), CloudError> {
+    let (row, room) = match kind {
+        "ascii" => (2 * values.max(1), body_len),
+        "binary_compressed" => (stride.max(1), body_len.saturating_mul(100)),
+        _ => (stride.max(1), body_len),
+    };
+    match n.checked_mul(row) {
+        Some(b) if b <= room => Ok(()),
+        _ => Err(fmt_err(
+            path,
+            format!(
+                "PCD header: POINTS {n} of at least {row} bytes each do not fit in the {body_len}-byte {kind} body"
+            ),
         )),
     }
 }

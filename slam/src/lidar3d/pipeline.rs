@@ -57,11 +57,20 @@ impl CloudMapConfig {
         cfg.mapper
             .validate()
             .map_err(|m| cerr(format!("mapper: {m}")))?;
-        if !(cfg.lidar3d.odometry.scan_voxel >= 0.0 && cfg.lidar3d.odometry.submap_voxel >= 0.0) {
-            return Err(cerr("lidar3d.odometry: voxel sizes must be ≥ 0".into()));
+        // 0 disables a voxel filter; a positive size below 1 cm would key more voxels than points.
+        let voxel = |v: f64| v == 0.0 || (0.01..=10.0).contains(&v);
+        if !(voxel(cfg.lidar3d.odometry.scan_voxel) && voxel(cfg.lidar3d.odometry.submap_voxel)) {
+            return Err(cerr(format!(
+                "lidar3d.odometry: voxel sizes must be 0 (off) or 0.01 to 10 m, found scan_voxel {} and submap_voxel {}",
+                cfg.lidar3d.odometry.scan_voxel, cfg.lidar3d.odometry.submap_voxel
+            )));
         }
-        if cfg.lidar3d.scan.bins == 0 || cfg.lidar3d.scan.z_min > cfg.lidar3d.scan.z_max {
-            return Err(cerr("lidar3d.scan: need bins ≥ 1 and z_min ≤ z_max".into()));
+        if !(1..=100_000).contains(&cfg.lidar3d.scan.bins)
+            || !(cfg.lidar3d.scan.z_min <= cfg.lidar3d.scan.z_max)
+        {
+            return Err(cerr(
+                "lidar3d.scan: need 1 ≤ bins ≤ 100000 and z_min ≤ z_max".into(),
+            ));
         }
         Ok(cfg)
     }
