@@ -385,7 +385,7 @@ impl SimConfig {
                 ))
             }
         };
-        within("resolution_m", self.resolution_m, 1e-3, 1.0)?;
+        within("resolution_m", self.resolution_m, 1e-4, 1.0)?;
         within("robot.substep_m", self.robot.substep_m, 1e-4, 10.0)?;
         within("robot.substep_deg", self.robot.substep_deg, 1e-3, 360.0)?;
         within("robot.step_m", self.robot.step_m, 0.0, 100.0)?;
