@@ -40,8 +40,15 @@ fn kill_then_resume(args: &[&str], after: &[u64], keep: impl Fn(&str) -> bool) {
     let t = tempfile::tempdir().unwrap();
     let straight = t.path().join("straight");
     let st = cmd(args, &straight).output().unwrap();
-    assert!(st.status.success(), "{}", String::from_utf8_lossy(&st.stderr));
-    let want: BTreeMap<_, _> = files(&straight).into_iter().filter(|(k, _)| keep(k)).collect();
+    assert!(
+        st.status.success(),
+        "{}",
+        String::from_utf8_lossy(&st.stderr)
+    );
+    let want: BTreeMap<_, _> = files(&straight)
+        .into_iter()
+        .filter(|(k, _)| keep(k))
+        .collect();
     assert!(want.len() > 3, "{:?}", want.keys());
     for (i, ms) in after.iter().enumerate() {
         let out = t.path().join(format!("killed{i}"));
@@ -77,7 +84,13 @@ fn kill_then_resume(args: &[&str], after: &[u64], keep: impl Fn(&str) -> bool) {
 #[test]
 fn render_killed_and_resumed_matches_an_uninterrupted_run() {
     kill_then_resume(
-        &["render", "houseexpo/samples", "--resolution", "0.02", "--skip-existing"],
+        &[
+            "render",
+            "houseexpo/samples",
+            "--resolution",
+            "0.02",
+            "--skip-existing",
+        ],
         &[150, 400],
         |_| true,
     );

@@ -104,7 +104,9 @@ fn replace_number(b: &mut Vec<u8>, rng: &mut ChaCha8Rng) {
         e += 1;
     }
     let s = if s > 0 && b[s - 1] == b'-' { s - 1 } else { s };
-    let with = BOUNDARY[rng.random_range(0..BOUNDARY.len())].as_bytes().to_vec();
+    let with = BOUNDARY[rng.random_range(0..BOUNDARY.len())]
+        .as_bytes()
+        .to_vec();
     b.splice(s..e, with);
 }
 
@@ -150,7 +152,9 @@ fn fuzz(
             }
         })
     };
-    let salt = target.bytes().fold(0u64, |h, c| h.wrapping_mul(31).wrapping_add(c as u64));
+    let salt = target
+        .bytes()
+        .fold(0u64, |h, c| h.wrapping_mul(31).wrapping_add(c as u64));
     // Seeds themselves first (they must parse cleanly too), then mutations.
     let total = n.max(seeds.len() as u64);
     for case in 0..total {
@@ -211,7 +215,12 @@ fn run_targets(targets: Vec<(&str, Vec<Vec<u8>>, Box<dyn Fn(&[u8]) -> Result<(),
     }
     let _ = std::panic::take_hook();
     eprintln!("fuzz total: {total} cases, {} panics", failed.len());
-    assert!(failed.is_empty(), "panics (GANSLAM_FUZZ_SEED={}):\n{}", base_seed(), failed.join("\n"));
+    assert!(
+        failed.is_empty(),
+        "panics (GANSLAM_FUZZ_SEED={}):\n{}",
+        base_seed(),
+        failed.join("\n")
+    );
 }
 
 fn read(p: impl AsRef<Path>) -> Vec<u8> {
@@ -221,7 +230,11 @@ fn read(p: impl AsRef<Path>) -> Vec<u8> {
 /// The first `n` lines of a bundled text file.
 fn head(p: &str, n: usize) -> Vec<u8> {
     let text = String::from_utf8(read(p)).unwrap();
-    text.lines().take(n).map(|l| format!("{l}\n")).collect::<String>().into_bytes()
+    text.lines()
+        .take(n)
+        .map(|l| format!("{l}\n"))
+        .collect::<String>()
+        .into_bytes()
 }
 
 /// Parsers that read a path get the case written to one file of a scratch folder.
@@ -254,7 +267,11 @@ fn sample_plans() -> Vec<Vec<u8>> {
         .filter(|p| p.extension().is_some_and(|e| e == "json"))
         .collect();
     v.sort();
-    v.iter().take(3).map(std::fs::read).map(Result::unwrap).collect()
+    v.iter()
+        .take(3)
+        .map(std::fs::read)
+        .map(Result::unwrap)
+        .collect()
 }
 
 fn cloud() -> Vec<[f32; 3]> {
@@ -311,7 +328,11 @@ fn fuzz_map_files_and_plans() {
         (
             "plan_json",
             sample_plans(),
-            Box::new(|b| houseexpo::Plan::from_json_slice(b, "case.json").map(drop).map_err(err)),
+            Box::new(|b| {
+                houseexpo::Plan::from_json_slice(b, "case.json")
+                    .map(drop)
+                    .map_err(err)
+            }),
         ),
         (
             "plan_tar_gz",
@@ -337,7 +358,8 @@ fn plans_tar_gz() -> Vec<u8> {
         h.set_size(p.len() as u64);
         h.set_mode(0o644);
         h.set_cksum();
-        tar.append_data(&mut h, format!("json/plan{i}.json"), &p[..]).unwrap();
+        tar.append_data(&mut h, format!("json/plan{i}.json"), &p[..])
+            .unwrap();
     }
     tar.into_inner().unwrap().finish().unwrap()
 }
@@ -346,7 +368,9 @@ fn plans_tar_gz() -> Vec<u8> {
 fn fuzz_laser_logs_clouds_and_trajectories() {
     let s = Arc::new(Scratch::new());
     let pts = cloud();
-    use slam::lidar3d::io::{kitti_bin_bytes, parse_kitti_bin, parse_pcd, parse_ply, pcd_bytes, ply_bytes};
+    use slam::lidar3d::io::{
+        kitti_bin_bytes, parse_kitti_bin, parse_pcd, parse_ply, pcd_bytes, ply_bytes,
+    };
     let (s1, s2) = (s.clone(), s.clone());
     let lzf_seed = {
         // A compressed body as the PCD writer makes it: the LZF stream after the 8 size bytes.
@@ -450,7 +474,9 @@ fn fuzz_configs() {
             cfgs("configs/sim"),
             Box::new(|b| {
                 let t = std::str::from_utf8(b).map_err(err)?;
-                sim::SimConfig::from_json(t, "case.json").map(drop).map_err(err)
+                sim::SimConfig::from_json(t, "case.json")
+                    .map(drop)
+                    .map_err(err)
             }),
         ),
         (
@@ -466,7 +492,9 @@ fn fuzz_configs() {
             vec![read("configs/slam/vlp16.json")],
             Box::new(move |b| {
                 let p = s2.put("vlp16.json", b);
-                slam::lidar3d::pipeline::CloudMapConfig::load(&p).map(drop).map_err(err)
+                slam::lidar3d::pipeline::CloudMapConfig::load(&p)
+                    .map(drop)
+                    .map_err(err)
             }),
         ),
         (
@@ -507,7 +535,10 @@ fn fuzz_configs() {
         ),
         (
             "model_json",
-            vec![read("models/cpu-small/generator.json"), read("models/ppo-small/policy.json")],
+            vec![
+                read("models/cpu-small/generator.json"),
+                read("models/ppo-small/policy.json"),
+            ],
             Box::new(move |b| {
                 let p = s5.put("meta.json", b);
                 let _ = agent::learned::policy::load_meta(&p);
@@ -537,7 +568,9 @@ fn fuzz_weight_files_and_manifest() {
         std::panic::set_hook(Box::new(|_| {}));
         let f = fuzz("policy_bpk", &[policy], n, |b| {
             let p = s1.put("policy.bpk", b);
-            agent::learned::LearnedPolicy::load(&p, 0).map(drop).map_err(err)
+            agent::learned::LearnedPolicy::load(&p, 0)
+                .map(drop)
+                .map_err(err)
         });
         let _ = std::panic::take_hook();
         f
@@ -609,7 +642,9 @@ fn config_variants(json: &[u8]) -> Vec<Vec<u8>> {
             for v in ["0", "-1", "1e-300", "1e30", "NaN"] {
                 let mut r = root.clone();
                 *pointer(&mut r, path) = serde_json::Value::String(format!("@@{v}@@"));
-                let text = serde_json::to_string(&r).unwrap().replace(&format!("\"@@{v}@@\""), v);
+                let text = serde_json::to_string(&r)
+                    .unwrap()
+                    .replace(&format!("\"@@{v}@@\""), v);
                 out.push(text.into_bytes());
             }
         }
@@ -657,7 +692,10 @@ fn pointer<'a>(v: &'a mut serde_json::Value, path: &[String]) -> &'a mut serde_j
 
 #[test]
 fn config_prober_runs_every_variant_without_panic_or_hang() {
-    let plan = houseexpo::Plan::load(repo().join("houseexpo/samples/3a977bda0c177c31c8c64e8076562d5a.json")).unwrap();
+    let plan = houseexpo::Plan::load(
+        repo().join("houseexpo/samples/3a977bda0c177c31c8c64e8076562d5a.json"),
+    )
+    .unwrap();
     let log = slam::carmen::parse_log(
         &head("slam/data/intel_head150.gfs.log", 60)[..],
         Path::new("intel"),
@@ -707,25 +745,37 @@ fn config_prober_runs_every_variant_without_panic_or_hang() {
             all(read("configs/sim3d/vlp16-survey.json")),
             Box::new(move |b| {
                 let t = std::str::from_utf8(b).map_err(err)?;
-                let mut cfg = agent::survey3d::Survey3dConfig::from_json(t, Path::new("probe.json"))
-                    .map_err(err)?;
+                let mut cfg =
+                    agent::survey3d::Survey3dConfig::from_json(t, Path::new("probe.json"))
+                        .map_err(err)?;
                 cfg.config.steps = cfg.config.steps.min(2);
-                agent::survey3d::run_survey(&plan2, &cfg, 1, &|_, _| {}).map(drop).map_err(err)
+                agent::survey3d::run_survey(&plan2, &cfg, 1, &|_, _| {})
+                    .map(drop)
+                    .map_err(err)
             }),
         ),
-        ("probe_gan", all(read("configs/gan/cpu-small.json")), Box::new(|b| {
-            let p = std::env::temp_dir().join(format!("ganslam-probe-{}.json", std::process::id()));
-            std::fs::write(&p, b).map_err(err)?;
-            let r = gan::GanConfig::load(&p).map(drop).map_err(err);
-            let _ = std::fs::remove_file(&p);
-            r
-        })),
-        ("probe_generate", all(read("configs/generate/gan-slam.json")), Box::new(|b| {
-            let t = std::str::from_utf8(b).map_err(err)?;
-            agent::GenerateConfig::from_json(t, &repo().join("configs/generate/probe.json"))
-                .map(drop)
-                .map_err(err)
-        })),
+        (
+            "probe_gan",
+            all(read("configs/gan/cpu-small.json")),
+            Box::new(|b| {
+                let p =
+                    std::env::temp_dir().join(format!("ganslam-probe-{}.json", std::process::id()));
+                std::fs::write(&p, b).map_err(err)?;
+                let r = gan::GanConfig::load(&p).map(drop).map_err(err);
+                let _ = std::fs::remove_file(&p);
+                r
+            }),
+        ),
+        (
+            "probe_generate",
+            all(read("configs/generate/gan-slam.json")),
+            Box::new(|b| {
+                let t = std::str::from_utf8(b).map_err(err)?;
+                agent::GenerateConfig::from_json(t, &repo().join("configs/generate/probe.json"))
+                    .map(drop)
+                    .map_err(err)
+            }),
+        ),
     ];
     let _guard = HOOK.lock().unwrap_or_else(|e| e.into_inner());
     std::panic::set_hook(Box::new(|_| {}));

@@ -59,7 +59,12 @@ fn survey(out: &Path, extra: &[&str]) -> Output {
     let mut args: Vec<&dyn AsRef<std::ffi::OsStr>> = vec![&"simulate-3d"];
     let p = plan();
     args.push(&p);
-    args.extend([&"--steps" as &dyn AsRef<std::ffi::OsStr>, &"2", &"--out", &out]);
+    args.extend([
+        &"--steps" as &dyn AsRef<std::ffi::OsStr>,
+        &"2",
+        &"--out",
+        &out,
+    ]);
     for e in extra {
         args.push(e);
     }
@@ -75,9 +80,15 @@ fn simulate_3d_never_destroys_what_out_holds() {
     std::fs::write(dir.join("chapter1.tex"), b"precious").unwrap();
     let e = refused(&survey(&dir, &[]), &["--force", "thesis"]);
     assert!(e.contains("did not make"), "{e}");
-    assert_eq!(std::fs::read(dir.join("chapter1.tex")).unwrap(), b"precious");
+    assert_eq!(
+        std::fs::read(dir.join("chapter1.tex")).unwrap(),
+        b"precious"
+    );
     ok(&survey(&dir, &["--force"]));
-    assert_eq!(std::fs::read(dir.join("chapter1.tex")).unwrap(), b"precious");
+    assert_eq!(
+        std::fs::read(dir.join("chapter1.tex")).unwrap(),
+        b"precious"
+    );
     assert!(dir.join("000000.bin").is_file() && dir.join("survey.json").is_file());
     // A file at the path: always refused, never moved to NAME.old.
     let file = t.path().join("notes.txt");
@@ -131,7 +142,9 @@ fn render_resume_removes_dead_temp_files_and_the_lock_guards_a_live_writer() {
 fn carmen_log(dir: &Path, pose: f64) -> PathBuf {
     let mut text = String::new();
     for (k, x) in [0.0, pose, 0.1].iter().enumerate() {
-        let ranges: Vec<String> = (0..180).map(|i| format!("{}", 2.0 + (i % 7) as f64 * 0.1)).collect();
+        let ranges: Vec<String> = (0..180)
+            .map(|i| format!("{}", 2.0 + (i % 7) as f64 * 0.1))
+            .collect();
         text += &format!(
             "FLASER 180 {} {x} 0.0 0.0 {x} 0.0 0.0 {t} host {t}\n",
             ranges.join(" "),
@@ -171,11 +184,21 @@ fn mapper_config_sizes_and_searches_are_bounded() {
             r#"{"correlative": {"angular_search_window": 1e5}}"#,
             "correlative.angular_search_window",
         ),
-        (r#"{"correlative": {"linear_search_window": 50}}"#, "candidate poses"),
+        (
+            r#"{"correlative": {"linear_search_window": 50}}"#,
+            "candidate poses",
+        ),
     ] {
         let cfg = t.path().join("c.json");
         std::fs::write(&cfg, json).unwrap();
-        let o = ganslam(&[&"map", &log, &"--config", &cfg, &"--out", &t.path().join("m")]);
+        let o = ganslam(&[
+            &"map",
+            &log,
+            &"--config",
+            &cfg,
+            &"--out",
+            &t.path().join("m"),
+        ]);
         refused(&o, &["c.json", key]);
     }
 }
@@ -203,7 +226,10 @@ fn a_map_yaml_naming_a_device_says_so() {
         "image: /dev/zero\nresolution: 0.05\norigin: [0, 0, 0]\nnegate: 0\noccupied_thresh: 0.65\nfree_thresh: 0.196\n",
     )
     .unwrap();
-    refused(&ganslam(&[&"info", &p]), &["dev.yaml", "not a regular file"]);
+    refused(
+        &ganslam(&[&"info", &p]),
+        &["dev.yaml", "not a regular file"],
+    );
 }
 
 #[test]
@@ -370,7 +396,14 @@ fn train_refuses_an_existing_run_without_resume() {
         &"--out",
         &run,
     ]);
-    refused(&o, &["already holds a training run", "another network config", "--resume"]);
+    refused(
+        &o,
+        &[
+            "already holds a training run",
+            "another network config",
+            "--resume",
+        ],
+    );
     assert_eq!(
         std::fs::read_to_string(run.join("losses.jsonl")).unwrap(),
         "{\"iter\": 5}\n"

@@ -503,7 +503,9 @@ pub struct Summary {
 /// the run (naming the file and the agent) instead of failing every one of its samples.
 fn check_learned_policies(resolved: &Resolved) -> Result<(), AgentError> {
     for (i, a) in resolved.config.agents.iter().enumerate() {
-        if let crate::policy::PolicyKind::Learned(path) = crate::policy::PolicyKind::parse(&a.policy)? {
+        if let crate::policy::PolicyKind::Learned(path) =
+            crate::policy::PolicyKind::parse(&a.policy)?
+        {
             crate::learned::LearnedPolicy::load(Path::new(&path), 0).map_err(|e| {
                 AgentError::Config {
                     key: format!("agents[{i}].policy"),

@@ -631,15 +631,13 @@ impl Trainer {
         t.g = load_module(t.g, &dir.join("generator.bpk"))?;
         t.d = load_module(t.d, &dir.join("discriminator.bpk"))?;
         t.f = load_module(t.f, &dir.join("patch_f.bpk"))?;
-        let load_opt = |o: ModuleOptimizer,
-                        name: &str,
-                        tag: String|
-         -> Result<ModuleOptimizer, GanError> {
-            let p = dir.join(name);
-            let b = read_sealed(&p, &tag)?;
-            o.from_bytes(Bytes::from_bytes_vec(b))
-                .map_err(|e| GanError::weights(&p, format!("{e:?}")))
-        };
+        let load_opt =
+            |o: ModuleOptimizer, name: &str, tag: String| -> Result<ModuleOptimizer, GanError> {
+                let p = dir.join(name);
+                let b = read_sealed(&p, &tag)?;
+                o.from_bytes(Bytes::from_bytes_vec(b))
+                    .map_err(|e| GanError::weights(&p, format!("{e:?}")))
+            };
         let adam = || {
             AdamConfig::new()
                 .with_beta_1(t.cfg.beta1 as f32)

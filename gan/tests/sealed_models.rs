@@ -33,7 +33,10 @@ fn damaged_copies_and_another_networks_file_are_refused_by_name() {
     let bytes = std::fs::read(shipped()).unwrap();
     let json = shipped().with_extension("json");
     let dev = Device::flex();
-    for (i, at) in [10usize, bytes.len() / 2, bytes.len() - 3].into_iter().enumerate() {
+    for (i, at) in [10usize, bytes.len() / 2, bytes.len() - 3]
+        .into_iter()
+        .enumerate()
+    {
         let p = dir.path().join(format!("flip{i}.bpk"));
         let mut b = bytes.clone();
         b[at] ^= 0x10;
@@ -47,8 +50,14 @@ fn damaged_copies_and_another_networks_file_are_refused_by_name() {
     let mut model: ModelConfig = serde_json::from_str(&text).unwrap();
     model.n_blocks += 1;
     let other = Generator::new(&model, InitType::Xavier, 0.02, &dev);
-    let e = gan::train::load_module(other, &shipped()).err().unwrap().to_string();
-    assert!(e.contains("another network") && e.contains("generator.bpk"), "{e}");
+    let e = gan::train::load_module(other, &shipped())
+        .err()
+        .unwrap()
+        .to_string();
+    assert!(
+        e.contains("another network") && e.contains("generator.bpk"),
+        "{e}"
+    );
 }
 
 fn crc32(b: &[u8]) -> u32 {

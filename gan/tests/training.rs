@@ -350,13 +350,22 @@ fn resume_refuses_a_wrong_or_damaged_optimizer_file() {
     let good = std::fs::read(ck.join("optim_g.bpk")).unwrap();
     // The discriminator's optimizer state in the generator's place.
     std::fs::copy(ck.join("optim_d.bpk"), ck.join("optim_g.bpk")).unwrap();
-    let e = Trainer::resume(&run, None, data.clone(), dev()).err().unwrap().to_string();
-    assert!(e.contains("optim_g.bpk") && e.contains("another network"), "{e}");
+    let e = Trainer::resume(&run, None, data.clone(), dev())
+        .err()
+        .unwrap()
+        .to_string();
+    assert!(
+        e.contains("optim_g.bpk") && e.contains("another network"),
+        "{e}"
+    );
     // One flipped bit.
     let mut bad = good.clone();
     bad[good.len() / 3] ^= 4;
     std::fs::write(ck.join("optim_g.bpk"), &bad).unwrap();
-    let e = Trainer::resume(&run, None, data.clone(), dev()).err().unwrap().to_string();
+    let e = Trainer::resume(&run, None, data.clone(), dev())
+        .err()
+        .unwrap()
+        .to_string();
     assert!(e.contains("optim_g.bpk") && e.contains("damaged"), "{e}");
     std::fs::write(ck.join("optim_g.bpk"), &good).unwrap();
     assert_eq!(Trainer::resume(&run, None, data, dev()).unwrap().iter, 1);
@@ -368,13 +377,13 @@ fn an_extreme_learning_rate_gives_a_non_finite_loss_that_is_flagged() {
     let dir = tempfile::tempdir().unwrap();
     write_dataset(dir.path());
     let data = Dataset::open(dir.path(), S).unwrap();
-    let cfg = GanConfig {
-        lr: 1e30,
-        ..tiny()
-    };
+    let cfg = GanConfig { lr: 1e30, ..tiny() };
     let mut t = Trainer::new(cfg, data, dev()).unwrap();
     let flagged = (0..6).map(|_| t.step()).position(|l| !l.all_finite());
-    assert!(flagged.is_some(), "lr 1e30 should blow the losses up within 6 iterations");
+    assert!(
+        flagged.is_some(),
+        "lr 1e30 should blow the losses up within 6 iterations"
+    );
     let ok = gan::StepLosses::default();
     assert!(ok.all_finite());
 }

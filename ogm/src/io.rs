@@ -19,8 +19,8 @@ pub use map::{
 pub use out_dir::{
     Claim, LOCK, MARKER, OutDir, OutDirError, claim_out_dir, marker_kind, pid_alive, temp_file_pid,
 };
-pub use seal::{SEAL_LEN, SealError, seal, unseal};
 pub use preview::{Overlay, write_png_preview, write_png_preview_scaled};
+pub use seal::{SEAL_LEN, SealError, seal, unseal};
 
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicU64, Ordering};
@@ -133,6 +133,10 @@ mod tests {
         assert!(e.to_string().contains("not a regular file"), "{e}");
         assert!(sub.join("keep").is_file());
         assert!(write_atomic("/dev/null", b"x").is_err());
-        assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 1, "no temp left");
+        assert_eq!(
+            std::fs::read_dir(dir.path()).unwrap().count(),
+            1,
+            "no temp left"
+        );
     }
 }

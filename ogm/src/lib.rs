@@ -17,8 +17,6 @@ pub mod metrics;
 mod raycast;
 
 pub use cell::{Cell, Thresholds};
-pub use grid::{
-    Grid, GridMeta, MAX_CELLS, Pose2, ProbGrid, TrinaryGrid, check_cells, wrap_angle,
-};
+pub use grid::{Grid, GridMeta, MAX_CELLS, Pose2, ProbGrid, TrinaryGrid, check_cells, wrap_angle};
 pub use logodds::{LogOddsGrid, LogOddsParams, logit, sigmoid};
 pub use raycast::{RayCells, ray_cells};

@@ -77,7 +77,9 @@ fn overlap_fraction(s: &str) -> Result<f64, String> {
     if (0.0..=0.9).contains(&v) {
         Ok(v)
     } else {
-        Err(format!("{v}: expected a fraction of the tile side from 0 to 0.9"))
+        Err(format!(
+            "{v}: expected a fraction of the tile side from 0 to 0.9"
+        ))
     }
 }
 

@@ -135,7 +135,11 @@ fn refuse_restart(args: &Args, cfg: &GanConfig) -> anyhow::Result<()> {
         anyhow::bail!(
             "{}: already holds a training run{} (checkpoint {}); pass --resume to continue it, --force to start it over, or choose another --out",
             args.out.display(),
-            if same { "" } else { " with another network config" },
+            if same {
+                ""
+            } else {
+                " with another network config"
+            },
             saved.display()
         );
     }
@@ -149,7 +153,11 @@ fn refuse_restart(args: &Args, cfg: &GanConfig) -> anyhow::Result<()> {
 /// written and the last checkpoint (if any) stays as it was.
 fn non_finite(args: &Args, l: &gan::StepLosses) -> anyhow::Error {
     let kept = match std::fs::read_to_string(args.out.join("checkpoint").join("state.json")) {
-        Ok(s) => format!("the last good checkpoint ({}) is kept in {}", s.trim(), args.out.join("checkpoint").display()),
+        Ok(s) => format!(
+            "the last good checkpoint ({}) is kept in {}",
+            s.trim(),
+            args.out.join("checkpoint").display()
+        ),
         Err(_) => "no checkpoint had been written yet".to_string(),
     };
     anyhow::anyhow!(

@@ -353,8 +353,8 @@ pub fn save_module<M: Module>(m: &M, path: &Path) -> Result<(), AgentError> {
 /// Load burnpack weights into `m` (same architecture), checksum and fingerprint checked first.
 pub fn load_module<M: Module>(m: M, path: &Path) -> Result<M, AgentError> {
     let bytes = read_sealed(path, &module_tag(&m))?;
-    let rec = ModuleRecord::from_bytes(Bytes::from_bytes_vec(bytes))
-        .map_err(|e| weights_err(path, e))?;
+    let rec =
+        ModuleRecord::from_bytes(Bytes::from_bytes_vec(bytes)).map_err(|e| weights_err(path, e))?;
     m.try_load_record(rec).map_err(|e| weights_err(path, e))
 }
 

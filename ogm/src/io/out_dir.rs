@@ -338,7 +338,10 @@ mod tests {
         assert!(!p.join(LOCK).exists(), "lock released on drop");
         let e = t.path().join("empty");
         std::fs::create_dir(&e).unwrap();
-        assert_eq!(claim_out_dir(&e, "map", false).unwrap().claim(), Claim::Empty);
+        assert_eq!(
+            claim_out_dir(&e, "map", false).unwrap().claim(),
+            Claim::Empty
+        );
         assert_eq!(marker_kind(&e).as_deref(), Some("map"));
     }
 
@@ -373,9 +376,15 @@ mod tests {
         let f = claim_out_dir(t.path(), "simulate-3d", true).unwrap();
         assert!(!f.is_ours());
         drop(f);
-        assert_eq!(std::fs::read(t.path().join("thesis.tex")).unwrap(), b"precious");
+        assert_eq!(
+            std::fs::read(t.path().join("thesis.tex")).unwrap(),
+            b"precious"
+        );
         assert!(t.path().join(&tmpish).exists());
-        assert!(!t.path().join(MARKER).exists(), "a forced folder is not marked");
+        assert!(
+            !t.path().join(MARKER).exists(),
+            "a forced folder is not marked"
+        );
     }
 
     #[test]
@@ -443,7 +452,9 @@ mod tests {
         let sub = t.path().join("trainA");
         std::fs::create_dir(&sub).unwrap();
         let stale = sub.join(format!(".a.png.tmp.{dead}.3"));
-        let live = t.path().join(format!(".b.png.tmp.{}.0", std::process::id()));
+        let live = t
+            .path()
+            .join(format!(".b.png.tmp.{}.0", std::process::id()));
         let keep = t.path().join("a.png");
         for p in [&stale, &live, &keep] {
             std::fs::write(p, b"x").unwrap();

@@ -96,7 +96,10 @@ mod tests {
         for bit in 0..sealed.len() * 8 {
             let mut b = sealed.clone();
             b[bit / 8] ^= 1 << (bit % 8);
-            assert!(unseal(&b, "Net/123", p).is_err(), "flip of bit {bit} accepted");
+            assert!(
+                unseal(&b, "Net/123", p).is_err(),
+                "flip of bit {bit} accepted"
+            );
         }
     }
 

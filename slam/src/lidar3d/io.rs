@@ -578,7 +578,10 @@ pub fn parse_pcd(bytes: &[u8], path: &Path) -> Result<Vec<Point>, CloudError> {
     let n = match (npoints, width) {
         (Some(p), _) => p,
         (None, Some(w)) => w.checked_mul(height).ok_or_else(|| {
-            fmt_err(path, format!("PCD header: WIDTH {w} × HEIGHT {height} overflows"))
+            fmt_err(
+                path,
+                format!("PCD header: WIDTH {w} × HEIGHT {height} overflows"),
+            )
         })?,
         _ => return Err(fmt_err(path, "PCD header has neither POINTS nor WIDTH")),
     };
@@ -603,7 +606,10 @@ pub fn parse_pcd(bytes: &[u8], path: &Path) -> Result<Vec<Point>, CloudError> {
             .ok_or_else(|| {
                 fmt_err(
                     path,
-                    format!("PCD header: field '{}' COUNT {} makes a point record larger than 1 MiB", f.name, f.count),
+                    format!(
+                        "PCD header: field '{}' COUNT {} makes a point record larger than 1 MiB",
+                        f.name, f.count
+                    ),
                 )
             })?;
         values += f.count;
