@@ -77,6 +77,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             configs: std::path::Path::new("configs/generate"),
             work: &args.work,
             out: &args.out,
+        }),
         What::Slam => super::bench_slam::run(&super::bench_slam::Options {
             input: &args.input,
             config: &args.config,

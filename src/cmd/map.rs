@@ -28,9 +28,13 @@ pub struct Args {
     /// Mapper config (JSON; missing keys take defaults).
     #[arg(long, default_value = "configs/slam/carmen.json")]
     config: PathBuf,
-    /// Output folder.
+    /// Output folder (created; an existing one must be a `map` output).
     #[arg(long)]
     out: PathBuf,
+    /// Write into an existing --out that is not this command's own output (files already
+    /// there are kept; never a file or a device).
+    #[arg(long)]
+    force: bool,
     /// GAN generator (burnpack with its .json) for the cleaned map.
     #[arg(long)]
     model: Option<PathBuf>,
@@ -229,6 +233,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     for p in args.reference.iter().chain(&args.truth) {
         anyhow::ensure!(p.is_file(), "{}: no such file", p.display());
     }
+    let _out = crate::cmd::claim_out(&args.out, "map", args.force)?;
     if args.log.is_dir() && !slam::recording::is_recording(&args.log) {
         return map_clouds(&args);
     }
@@ -243,11 +248,11 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         scans.truncate(n);
     }
     anyhow::ensure!(!scans.is_empty(), "{}: no laser scans", args.log.display());
+    let reach = cfg.max_range.max(cfg.max_free_ray) + 1.0;
+    slam::carmen::check_extent(&scans, cfg.resolution, reach, &args.log)?;
     if args.add_odometry_noise {
         noise.perturb_scans(&mut scans);
     }
-    std::fs::create_dir_all(&args.out)
-        .with_context(|| format!("cannot create {}", args.out.display()))?;
 
     // The cleaner lives on its own thread (it loads the model there); the hot path only
     // `try_send`s a snapshot, dropping it when the cleaner is still busy.

@@ -29,13 +29,16 @@ pub struct Args {
     /// Override the config's total environment steps.
     #[arg(long)]
     total_steps: Option<u64>,
+    /// Start over in an OUT that holds a run (its log is emptied and its checkpoint replaced),
+    /// or write into a folder that is not a `train-agent` run.
+    #[arg(long)]
+    force: bool,
 }
 
 pub fn run(args: Args) -> anyhow::Result<()> {
     let (plans, unreadable) = load_plans(&args.plans, args.split, args.limit)?;
     eprintln!("{} training plans ({unreadable} unreadable)", plans.len());
-    std::fs::create_dir_all(&args.out)
-        .with_context(|| format!("creating {}", args.out.display()))?;
+    let _out = crate::cmd::claim_out(&args.out, "train-agent", args.force)?;
     let dev = agent::learned::train_device();
     let log = args.out.join("train.jsonl");
     let mut trainer = if args.resume {
@@ -54,7 +57,20 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             cfg.total_steps = t;
         }
         let sim_path = cfg.sim_path(&args.config);
-        let sim_cfg = sim::SimConfig::load(&sim_path)?;
+        let sim_cfg = sim::SimConfig::load(&sim_path).with_context(|| {
+            format!(
+                "{}: key `sim` names {}",
+                args.config.display(),
+                sim_path.display()
+            )
+        })?;
+        let saved = args.out.join("checkpoint").join("state.json");
+        anyhow::ensure!(
+            args.force || !saved.is_file(),
+            "{}: already holds a training run (checkpoint {}); pass --resume to continue it, --force to start it over, or choose another --out",
+            args.out.display(),
+            saved.display()
+        );
         if log.exists() {
             std::fs::remove_file(&log).with_context(|| format!("removing {}", log.display()))?;
         }
@@ -107,8 +123,26 @@ pub(crate) fn load_plans(
 ) -> anyhow::Result<(Vec<houseexpo::Plan>, usize)> {
     let (jobs, unreadable) = select_plans(path, split, limit, 0.1)?;
     let plans: Vec<houseexpo::Plan> = jobs.into_iter().map(|j| j.plan).collect();
-    anyhow::ensure!(!plans.is_empty(), "{}: no {split:?} plans", path.display());
+    anyhow::ensure!(
+        !plans.is_empty(),
+        "{}: no {split:?} plans{}",
+        path.display(),
+        unreadable_note(&unreadable)
+    );
     Ok((plans, unreadable.len()))
+}
+
+/// When no plan could be used, why the unreadable ones were refused (the first one's error).
+pub(crate) fn unreadable_note(failures: &[agent::generate::Failure]) -> String {
+    match failures.first() {
+        None => String::new(),
+        Some(f) => format!(
+            " ({} unreadable; the first, {}: {})",
+            failures.len(),
+            f.plan,
+            f.error
+        ),
+    }
 }
 
 fn append_jsonl(path: &std::path::Path, v: &UpdateLog) -> anyhow::Result<()> {
