@@ -271,7 +271,7 @@ fn model_outputs_are_written_and_scored() {
         name: "tiny random generator".into(),
     };
     let opts = EvalOptions {
-        data,
+        data: data.clone(),
         n: 2,
         ..EvalOptions::default()
     };
@@ -287,7 +287,13 @@ fn model_outputs_are_written_and_scored() {
         .unwrap()
         .to_trinary();
         let truth = grid(&TRUTH);
-        assert_eq!(score(&written, &truth, 1.0).unwrap(), s.output);
+        let input = load_image_as_map(
+            data.join(format!("testA/{}.png", s.name)),
+            &MapParams::new(0.05),
+        )
+        .unwrap()
+        .to_trinary();
+        assert_eq!(score(&written, &input, &truth, 1.0).unwrap(), s.output);
         for v in [
             s.output.occupied_iou,
             s.output.free_iou,

@@ -397,18 +397,19 @@ fn resume_refuses_a_wrong_or_damaged_optimizer_file() {
 }
 
 #[test]
-fn an_extreme_learning_rate_gives_a_non_finite_loss_that_is_flagged() {
+fn an_extreme_learning_rate_is_refused_and_a_non_finite_loss_is_flagged() {
     let _guard = lock();
     let dir = tempfile::tempdir().unwrap();
     write_dataset(dir.path());
     let data = Dataset::open(dir.path(), S).unwrap();
     let cfg = GanConfig { lr: 1e30, ..tiny() };
-    let mut t = Trainer::new(cfg, data, dev()).unwrap();
-    let flagged = (0..6).map(|_| t.step()).position(|l| !l.all_finite());
-    assert!(
-        flagged.is_some(),
-        "lr 1e30 should blow the losses up within 6 iterations"
-    );
+    let err = Trainer::new(cfg, data, dev()).err().unwrap().to_string();
+    assert!(err.contains("lr"), "{err}");
     let ok = gan::StepLosses::default();
     assert!(ok.all_finite());
+    let nan = gan::StepLosses {
+        g_total: f32::NAN,
+        ..gan::StepLosses::default()
+    };
+    assert!(!nan.all_finite());
 }
