@@ -270,10 +270,9 @@ fn overlap_outside_0_to_0_9_is_refused() {
             &"m.bpk",
             &"--out",
             &"y.yaml",
-            &"--overlap",
-            &v,
+            &format!("--overlap={v}"),
         ]);
-        refused(&o, &["--overlap"]);
+        refused(&o, &["overlap"]);
     }
 }
 
@@ -319,6 +318,8 @@ fn sim3d_azimuth_step_tiny_is_refused() {
     )
     .unwrap();
     v["sensor"]["azimuth_step_deg"] = serde_json::json!(1e-300);
+    // The survey's simulator path is relative to its config: point it at the repo's.
+    v["sim"] = serde_json::json!(repo().join("configs/sim/gan-slam.json"));
     let cfg = t.path().join("s3.json");
     std::fs::write(&cfg, v.to_string()).unwrap();
     let o = survey(&t.path().join("o"), &["--config", cfg.to_str().unwrap()]);

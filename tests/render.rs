@@ -86,8 +86,9 @@ fn render_samples_round_trips_through_map_server_files() {
                 .to_string_lossy()
                 .starts_with('.')
         })
+        .filter(|e| e.as_ref().unwrap().file_name() != ".ganslam-out")
         .count();
-    assert_eq!(leftovers, 0);
+    assert_eq!(leftovers, 0, "temporary files left behind");
 }
 
 #[test]
@@ -139,6 +140,7 @@ fn render_skips_bad_plans_lists_them_and_fails() {
     let files: Vec<String> = std::fs::read_dir(out2.path())
         .unwrap()
         .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .filter(|f| f != ".ganslam-out")
         .collect();
     assert_eq!(files.len(), 3, "{files:?}");
     assert!(

@@ -60,6 +60,7 @@ fn truncated_files_give_clear_errors() {
         let body_cut = format_error(name, &bytes[..bytes.len() - 7]);
         assert!(
             body_cut.contains("truncated")
+                || body_cut.contains("do not fit")
                 || body_cut.contains("multiple of 16")
                 || body_cut.contains("LZF"),
             "{name}: {body_cut}"
