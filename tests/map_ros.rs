@@ -138,7 +138,10 @@ fn map_ros_fixtures_and_replay_the_mcap() {
         // a cell to export as free (the whole bag maps 2,419 free cells), so free space is
         // required of the longer TurtleBot cut only.
         assert!(cells.contains(&100), "{name}: no walls in /map");
-        assert!(name.contains("neato") || cells.contains(&0), "{name}: no free cells");
+        assert!(
+            name.contains("neato") || cells.contains(&0),
+            "{name}: no free cells"
+        );
         assert!(stamp > 1e9, "{stamp}");
 
         // /scan once per scan, /tf with map→odom and odom→base_link, /tf_static, /path.
