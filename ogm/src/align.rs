@@ -37,20 +37,12 @@ impl Similarity {
         }
     }
 
-    pub fn apply(&self, (x, y): (f64, f64)) -> (f64, f64) {
-        let x = if self.mirror { -x } else { x };
-        let (s, c) = self.rotation.sin_cos();
-        (
-            self.scale * (c * x - s * y) + self.tx,
-            self.scale * (s * x + c * y) + self.ty,
-        )
+    pub fn apply(&self, p: (f64, f64)) -> (f64, f64) {
+        self.affine().apply(p)
     }
 
-    pub fn apply_inverse(&self, (x, y): (f64, f64)) -> (f64, f64) {
-        let (x, y) = ((x - self.tx) / self.scale, (y - self.ty) / self.scale);
-        let (s, c) = self.rotation.sin_cos();
-        let (px, py) = (c * x + s * y, -s * x + c * y);
-        (if self.mirror { -px } else { px }, py)
+    pub fn apply_inverse(&self, p: (f64, f64)) -> (f64, f64) {
+        self.affine().inverse().apply(p)
     }
 }
 

@@ -22,8 +22,7 @@ pub struct CleaningBench<'a> {
 
 pub fn run(b: &CleaningBench) -> anyhow::Result<()> {
     let dev = gan::default_device();
-    let cleaner = gan::Cleaner::load(b.model, &dev)
-        .with_context(|| format!("loading generator {}", b.model.display()))?;
+    let cleaner = super::clean::load_cleaner(b.model, &dev)?;
     let mut rows: Vec<(&gan::fid::sets::BenchSet, GroupSummary)> = Vec::new();
     let mut pictures = Vec::new();
     for set in &SETS {

@@ -1,9 +1,9 @@
 //! `ganslam clean`: the paper's map-cleaning pipeline around a trained generator.
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 use anyhow::Context;
 use gan::clean::{CleanOptions, Mode};
-use ogm::io::{MapMode, MapParams, SaveOptions, load_image_as_map, load_map, save_map};
+use ogm::io::{MapFile, MapMode, MapParams, SaveOptions, load_image_as_map, load_map, save_map};
 
 #[derive(clap::Args)]
 pub struct Args {
@@ -87,20 +87,28 @@ fn overlap_fraction(s: &str) -> Result<f64, String> {
     }
 }
 
-pub fn run(args: Args) -> anyhow::Result<()> {
-    let is_yaml = args
-        .map
+/// A map_server YAML, or a bare image read with `params` (by the file's extension).
+pub fn load_any_map(path: &Path, params: &MapParams) -> anyhow::Result<MapFile> {
+    let is_yaml = path
         .extension()
         .and_then(|e| e.to_str())
         .is_some_and(|e| matches!(e.to_ascii_lowercase().as_str(), "yaml" | "yml"));
-    let map = if is_yaml {
-        load_map(&args.map)?
+    Ok(if is_yaml {
+        load_map(path)?
     } else {
-        load_image_as_map(&args.map, &MapParams::new(args.resolution))?
-    };
+        load_image_as_map(path, params)?
+    })
+}
+
+/// A generator from its weights (with its `<stem>.json` beside them), naming the file on error.
+pub fn load_cleaner(path: &Path, dev: &gan::Device) -> anyhow::Result<gan::Cleaner> {
+    gan::Cleaner::load(path, dev).with_context(|| format!("loading generator {}", path.display()))
+}
+
+pub fn run(args: Args) -> anyhow::Result<()> {
+    let map = load_any_map(&args.map, &MapParams::new(args.resolution))?;
     let dev = gan::default_device();
-    let cleaner = gan::Cleaner::load(&args.model, &dev)
-        .with_context(|| format!("loading generator {}", args.model.display()))?;
+    let cleaner = load_cleaner(&args.model, &dev)?;
     let opts = CleanOptions {
         thresholds: map.thresholds,
         ..args.clean.options(&cleaner)

@@ -69,10 +69,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         })
     };
     let cleaner = match (&args.model, args.baseline) {
-        (Some(p), false) => Some(
-            gan::Cleaner::load(p, &dev)
-                .with_context(|| format!("loading generator {}", p.display()))?,
-        ),
+        (Some(p), false) => Some(super::clean::load_cleaner(p, &dev)?),
         _ => None,
     };
     let subject = match &cleaner {

@@ -6,7 +6,7 @@ use std::path::{Path, PathBuf};
 use anyhow::Context;
 use gan::fid::real::{RealCleaner, run_eval_real};
 use ogm::align::AlignOptions;
-use ogm::io::{MapParams, load_image_as_map, load_map};
+use ogm::io::MapParams;
 use ogm::{Thresholds, TrinaryGrid};
 
 #[derive(clap::Args)]
@@ -59,22 +59,11 @@ fn parse_thresholds(s: &str) -> Result<Thresholds, String> {
 }
 
 fn load(path: &Path, thresholds: Thresholds) -> anyhow::Result<TrinaryGrid> {
-    let yaml = path
-        .extension()
-        .and_then(|e| e.to_str())
-        .is_some_and(|e| matches!(e.to_ascii_lowercase().as_str(), "yaml" | "yml"));
-    let map = if yaml {
-        load_map(path)?
-    } else {
-        load_image_as_map(
-            path,
-            &MapParams {
-                thresholds,
-                ..MapParams::new(0.05)
-            },
-        )?
+    let params = MapParams {
+        thresholds,
+        ..MapParams::new(0.05)
     };
-    Ok(map.to_trinary())
+    Ok(super::clean::load_any_map(path, &params)?.to_trinary())
 }
 
 pub fn run(args: Args) -> anyhow::Result<()> {
@@ -82,10 +71,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let plan = load(&args.plan, args.plan_thresholds)?;
     let dev = gan::default_device();
     let cleaner = match &args.model {
-        Some(p) => Some(
-            gan::Cleaner::load(p, &dev)
-                .with_context(|| format!("loading generator {}", p.display()))?,
-        ),
+        Some(p) => Some(super::clean::load_cleaner(p, &dev)?),
         None => None,
     };
     let real_cleaner = cleaner.as_ref().map(|c| RealCleaner {
