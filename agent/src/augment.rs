@@ -13,7 +13,7 @@
 //! With `native` the crop is a `size × size` window at the map's own resolution instead (no
 //! resize): tiles for a fully convolutional generator that is later run tiled (`clean --tiled`)
 //! at the resolution it was trained at, so walls keep their width in cells.
-use ogm::{Cell, GridMeta, Pose2, TrinaryGrid};
+use ogm::{Cell, Grid, GridMeta, Pose2, ProbGrid, TrinaryGrid};
 use rand::Rng;
 use serde::{Deserialize, Serialize};
 
@@ -118,6 +118,11 @@ impl AugmentDraw {
 /// Rotate by `angle` about the grid centre (nearest neighbour), onto a canvas large enough for
 /// the whole rotated grid. The canvas's origin keeps world coordinates meaningful.
 pub fn rotate(src: &TrinaryGrid, angle: f64) -> TrinaryGrid {
+    rotate_with(src, angle, Cell::Unknown)
+}
+
+/// [`rotate`] of any cell type; cells from outside the source take `fill`.
+pub fn rotate_with<T: Copy>(src: &Grid<T>, angle: f64, fill: T) -> Grid<T> {
     let (w, h) = (src.width() as f64, src.height() as f64);
     let (s, c) = angle.sin_cos();
     let nw = (w * c.abs() + h * s.abs() - 1e-9).ceil().max(1.0) as usize;
@@ -133,7 +138,7 @@ pub fn rotate(src: &TrinaryGrid, angle: f64) -> TrinaryGrid {
             let cell = if sx >= 0.0 && sy >= 0.0 && sx < w && sy < h {
                 src.data()[sy as usize * src.width() + sx as usize]
             } else {
-                Cell::Unknown
+                fill
             };
             data.push(cell);
         }
@@ -159,7 +164,7 @@ pub fn rotate(src: &TrinaryGrid, angle: f64) -> TrinaryGrid {
             ..origin
         },
     );
-    TrinaryGrid::from_vec(meta, data).unwrap_or_else(|| TrinaryGrid::new(meta, Cell::Unknown))
+    Grid::from_vec(meta, data).unwrap_or_else(|| Grid::new(meta, fill))
 }
 
 /// Square window of side `side` whose lower-left cell is `(x0, y0)` (may lie partly outside;
@@ -214,15 +219,8 @@ pub fn crop_resize(src: &TrinaryGrid, x0: i64, y0: i64, side: usize, size: usize
     TrinaryGrid::from_vec(meta, out).unwrap_or_else(|| TrinaryGrid::new(meta, Cell::Unknown))
 }
 
-/// Apply one drawn augmentation to a grid: a crop of `draw.crop` of the longer side resized to
-/// `size`, or with `native` a `size`-cell window at the grid's own resolution.
-pub fn apply(src: &TrinaryGrid, draw: &AugmentDraw, size: usize, native: bool) -> TrinaryGrid {
-    let rotated = if draw.angle == 0.0 {
-        src.clone()
-    } else {
-        rotate(src, draw.angle)
-    };
-    let (w, h) = (rotated.width() as i64, rotated.height() as i64);
+/// The square window `(x0, y0, side)` of a `w×h` (rotated) canvas that `draw` picks.
+fn window(w: i64, h: i64, draw: &AugmentDraw, size: usize, native: bool) -> (i64, i64, usize) {
     let side = if native {
         size as i64
     } else {
@@ -233,9 +231,72 @@ pub fn apply(src: &TrinaryGrid, draw: &AugmentDraw, size: usize, native: bool) -
         let (lo, hi) = ((len - side).min(0), (len - side).max(0));
         lo + ((hi - lo) as f64 * t.clamp(0.0, 1.0)).round() as i64
     };
-    let x0 = pick(w, draw.u);
-    let y0 = pick(h, draw.v);
-    crop_resize(&rotated, x0, y0, side as usize, size)
+    (pick(w, draw.u), pick(h, draw.v), side as usize)
+}
+
+/// Apply one drawn augmentation to a grid: a crop of `draw.crop` of the longer side resized to
+/// `size`, or with `native` a `size`-cell window at the grid's own resolution.
+pub fn apply(src: &TrinaryGrid, draw: &AugmentDraw, size: usize, native: bool) -> TrinaryGrid {
+    let rotated = if draw.angle == 0.0 {
+        src.clone()
+    } else {
+        rotate(src, draw.angle)
+    };
+    let (x0, y0, side) = window(
+        rotated.width() as i64,
+        rotated.height() as i64,
+        draw,
+        size,
+        native,
+    );
+    crop_resize(&rotated, x0, y0, side, size)
+}
+
+/// [`apply`] for a value channel beside a map (the time channel, NaN = never observed): the
+/// same rotation and window, nearest neighbour, and when shrinking the smallest value of each
+/// box (the earliest observation of what the box shows).
+pub fn apply_values(src: &ProbGrid, draw: &AugmentDraw, size: usize, native: bool) -> ProbGrid {
+    let rotated = if draw.angle == 0.0 {
+        src.clone()
+    } else {
+        rotate_with(src, draw.angle, f32::NAN)
+    };
+    let (x0, y0, side) = window(
+        rotated.width() as i64,
+        rotated.height() as i64,
+        draw,
+        size,
+        native,
+    );
+    let at = |x: i64, y: i64| rotated.get_i(x, y).copied().unwrap_or(f32::NAN);
+    let mut out = Vec::with_capacity(size * size);
+    for oy in 0..size {
+        for ox in 0..size {
+            let v = if side <= size {
+                let sx = ((ox as f64 + 0.5) * side as f64 / size as f64) as i64;
+                let sy = ((oy as f64 + 0.5) * side as f64 / size as f64) as i64;
+                at(x0 + sx, y0 + sy)
+            } else {
+                let (bx0, by0) = (ox * side / size, oy * side / size);
+                let bx1 = ((ox + 1) * side / size).max(bx0 + 1);
+                let by1 = ((oy + 1) * side / size).max(by0 + 1);
+                (by0..by1)
+                    .flat_map(|by| (bx0..bx1).map(move |bx| (bx, by)))
+                    .map(|(bx, by)| at(x0 + bx as i64, y0 + by as i64))
+                    .filter(|v| !v.is_nan())
+                    .fold(f32::NAN, f32::min)
+            };
+            out.push(v);
+        }
+    }
+    let m = rotated.meta();
+    let origin = m.origin.compose(&Pose2::new(
+        x0 as f64 * m.resolution,
+        y0 as f64 * m.resolution,
+        0.0,
+    ));
+    let meta = GridMeta::new(size, size, m.resolution * side as f64 / size as f64, origin);
+    Grid::from_vec(meta, out).unwrap_or_else(|| Grid::new(meta, f32::NAN))
 }
 
 /// Apply the same augmentation to an erroneous map and its clean partner. They must share one
@@ -370,6 +431,36 @@ mod tests {
                 }
             }
             assert!(known > 0);
+        }
+        // A value channel (NaN where the map is unknown) follows the map cell for cell.
+        let time = ProbGrid::from_vec(
+            *err.meta(),
+            err.data()
+                .iter()
+                .enumerate()
+                .map(|(i, c)| {
+                    if *c == Cell::Unknown {
+                        f32::NAN
+                    } else {
+                        i as f32
+                    }
+                })
+                .collect(),
+        )
+        .unwrap();
+        for native in [false, true] {
+            for _ in 0..5 {
+                let d = AugmentDraw::sample(&AugmentParams::default(), &mut rng);
+                let a = apply(&err, &d, 32, native);
+                let t = apply_values(&time, &d, 32, native);
+                assert_eq!(t.meta(), a.meta());
+                let (mut seen, mut both) = (0, 0);
+                for (ca, tv) in a.data().iter().zip(t.data()) {
+                    seen += (*ca != Cell::Unknown) as usize;
+                    both += (*ca != Cell::Unknown && !tv.is_nan()) as usize;
+                }
+                assert_eq!(seen, both, "every known cell has a time, draw {d:?}");
+            }
         }
         let small = grid_from(3, 3, |_, _| Cell::Free);
         assert!(apply_pair(&small, &clean, &AugmentDraw::IDENTITY, 8, false).is_err());

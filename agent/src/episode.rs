@@ -32,6 +32,9 @@ pub struct Episode {
     pub coverage: f64,
     /// The erroneous SLAM map (estimated poses, all error models).
     pub observed: TrinaryGrid,
+    /// When each cell of `observed` was first observed, as a fraction of the run (NaN where
+    /// never): the time channel ([`sim::MapBuilder::first_seen`]).
+    pub first_seen: ogm::ProbGrid,
     /// The same exploration mapped with true poses and no errors.
     pub error_free: TrinaryGrid,
     /// The complete clean map of the plan (same frame and size).
@@ -105,6 +108,7 @@ pub fn run_episode(
         crashed: sim.crashed(),
         coverage: sim.coverage(),
         observed: sim.observed_map(),
+        first_seen: sim.observed_builder().first_seen(),
         error_free: sim.error_free_map(),
         clean: sim.clean_map(),
         trajectory_true: sim.trajectory_true().to_vec(),

@@ -7,6 +7,8 @@
 //! DATASET/trainA/<plan>_aNN.png   erroneous map (domain X)
 //! DATASET/trainB/<plan>_aNN.png   clean map of the same plan, independently augmented (domain Y)
 //! DATASET/testA/, testB/          the same for test plans
+//! DATASET/trainA_time/, testA_time/  time channel of each erroneous map (when each cell
+//!                                 was first observed, `ogm::io::encode_time_png`)
 //! DATASET/pairedB/<plan>_aNN.png  clean map in the frame of the erroneous sample (pixel metrics)
 //! DATASET/pairedB_poly/<plan>_aNN.geojson  the plan's true polygon in that frame (vector scores)
 //! DATASET/manifest.jsonl          one line per sample, sorted by name at the end of a run
@@ -301,6 +303,10 @@ pub struct SampleFiles {
     pub a: String,
     pub b: String,
     pub paired_b: String,
+    /// The time channel of `a` (`<split>A_time/<name>`, [`ogm::io::encode_time_png`]); absent
+    /// in older manifests.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub time: Option<String>,
 }
 
 /// One line of `manifest.jsonl`.
@@ -418,14 +424,23 @@ pub fn make_sample(
     );
     let (a, paired) =
         augment::apply_pair(&ep.observed, &ep.clean, &draw_a, size, c.augment.native)?;
+    let time = augment::apply_values(&ep.first_seen, &draw_a, size, c.augment.native);
     let b = augment::apply(&ep.clean, &draw_b, size, c.augment.native);
     let name = sample_name(id, agent);
     let s = job.split.as_str();
+    let time_rel = format!("{s}A{}/{name}", ogm::io::TIME_DIR_SUFFIX);
     let files = SampleFiles {
         a: format!("{s}A/{name}"),
         b: format!("{s}B/{name}"),
         paired_b: format!("pairedB/{name}"),
+        time: Some(time_rel.clone()),
     };
+    let time_png =
+        ogm::io::encode_time_png(&out.join(&time_rel), &time).map_err(|e| AgentError::Config {
+            key: "augment.size".into(),
+            msg: e.to_string(),
+        })?;
+    write(out, &time_rel, &time_png)?;
     write(out, &files.a, &encode_png(&a)?)?;
     write(out, &files.b, &encode_png(&b)?)?;
     write(out, &files.paired_b, &encode_png(&paired)?)?;

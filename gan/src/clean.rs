@@ -11,7 +11,7 @@ use ogm::{Cell, Grid, ProbGrid, Thresholds, TrinaryGrid};
 
 use crate::GanError;
 use crate::config::{InitType, ModelConfig};
-use crate::data::resize;
+use crate::data::{input_planes, resize, time_image};
 use crate::nets::Generator;
 use crate::train::load_module;
 
@@ -151,15 +151,24 @@ impl Cleaner {
         self.translate_batch(&[data]).pop().unwrap_or_default()
     }
 
-    /// Run the generator on several `size×size` images in one pass (one batch).
+    /// Run the generator on several `size×size` images in one pass (one batch), without time
+    /// channels.
     pub fn translate_batch(&self, images: &[&[f32]]) -> Vec<Vec<f32>> {
-        let (s, c, b) = (self.model.size, self.model.input_nc, images.len());
+        let with: Vec<(&[f32], Option<&[f32]>)> = images.iter().map(|&m| (m, None)).collect();
+        self.translate_batch_with_time(&with)
+    }
+
+    /// [`Self::translate_batch`] of `(map, time features)` pairs ([`crate::data::time_image`]);
+    /// the time is used by a model with `time_channel` and ignored by others.
+    pub fn translate_batch_with_time(&self, images: &[(&[f32], Option<&[f32]>)]) -> Vec<Vec<f32>> {
+        let m = &self.model;
+        let (s, c, b) = (m.size, m.in_channels(), images.len());
         if b == 0 {
             return Vec::new();
         }
         let v: Vec<f32> = images
             .iter()
-            .flat_map(|img| (0..c).flat_map(move |_| img.iter().copied()))
+            .flat_map(|(map, t)| input_planes(map, m.input_nc, *t, m.time_channel))
             .collect();
         let x = Tensor::<4>::from_data(TensorData::new(v, [b, c, s, s]), &self.dev);
         let y = self.g.forward(x).narrow(1, 0, 1);
@@ -179,11 +188,16 @@ impl Cleaner {
 
     /// Clean a trinary map with the default options in the generator's own mode.
     pub fn clean(&self, grid: &TrinaryGrid) -> TrinaryGrid {
+        self.clean_timed(grid, None)
+    }
+
+    /// [`Self::clean`] with the map's time channel, if it has one.
+    pub fn clean_timed(&self, grid: &TrinaryGrid, time: Option<&ProbGrid>) -> TrinaryGrid {
         let opts = CleanOptions {
             mode: self.default_mode(),
             ..CleanOptions::default()
         };
-        self.clean_with(grid, &opts)
+        self.clean_with_time(grid, time, &opts)
     }
 
     /// Clean a probability map: the confidence filter first, then [`Cleaner::clean_with`].
@@ -192,9 +206,26 @@ impl Cleaner {
     }
 
     pub fn clean_with(&self, grid: &TrinaryGrid, opts: &CleanOptions) -> TrinaryGrid {
+        self.clean_with_time(grid, None, opts)
+    }
+
+    /// Clean a map with its time channel (`ogm::io::load_time_png`), if it has one. A model
+    /// without `time_channel` ignores it; one with it reads a missing channel as zeros, as it
+    /// was trained to with `time_dropout`. A channel of another size is not used.
+    pub fn clean_with_time(
+        &self,
+        grid: &TrinaryGrid,
+        time: Option<&ProbGrid>,
+        opts: &CleanOptions,
+    ) -> TrinaryGrid {
         if grid.width() == 0 || grid.height() == 0 {
             return grid.clone();
         }
+        let time = time
+            .filter(|t| {
+                self.model.time_channel && t.width() == grid.width() && t.height() == grid.height()
+            })
+            .map(time_image);
         let pre = match opts.floating_max_equal {
             Some(m) => remove_floating(grid, m),
             None => grid.clone(),
@@ -205,10 +236,14 @@ impl Cleaner {
             Mode::Resize => {
                 let s = self.model.size;
                 let small = resize(&img, w, h, s, s);
-                let y = self.translate(&small);
+                let small_t = time.as_ref().map(|t| resize(t, w, h, s, s));
+                let y = self
+                    .translate_batch_with_time(&[(&small, small_t.as_deref())])
+                    .pop()
+                    .unwrap_or_default();
                 resize_classes(&y, s, s, w, h)
             }
-            Mode::Tiled => self.tiled(&img, w, h, opts.overlap),
+            Mode::Tiled => self.tiled(&img, time.as_deref(), w, h, opts.overlap),
         };
         let out = match opts.reach {
             Some(r) => {
@@ -225,7 +260,14 @@ impl Cleaner {
     }
 
     /// Overlapping tiles, blended with a tent window that never reaches 0 inside a tile.
-    fn tiled(&self, img: &[f32], w: usize, h: usize, overlap: f64) -> Vec<f32> {
+    fn tiled(
+        &self,
+        img: &[f32],
+        time: Option<&[f32]>,
+        w: usize,
+        h: usize,
+        overlap: f64,
+    ) -> Vec<f32> {
         let s = self.model.size;
         let stride = ((s as f64 * (1.0 - overlap.clamp(0.0, 0.9))).round() as usize).max(1);
         let starts = |n: usize| -> Vec<usize> {
@@ -253,9 +295,12 @@ impl Cleaner {
         // covers stay unknown. Up to `TILE_BATCH` tiles go through the generator per pass (the
         // per-tile work at the model size is too small to keep both cores busy); only that
         // many are held at once, however large the map.
-        let mut run = |batch: &mut Vec<(usize, usize, Vec<f32>)>| {
-            let inputs: Vec<&[f32]> = batch.iter().map(|(_, _, t)| t.as_slice()).collect();
-            for ((y0, x0, _), out) in batch.iter().zip(self.translate_batch(&inputs)) {
+        let mut run = |batch: &mut Vec<(usize, usize, Vec<f32>, Option<Vec<f32>>)>| {
+            let inputs: Vec<(&[f32], Option<&[f32]>)> = batch
+                .iter()
+                .map(|(_, _, t, tt)| (t.as_slice(), tt.as_deref()))
+                .collect();
+            for ((y0, x0, _, _), out) in batch.iter().zip(self.translate_batch_with_time(&inputs)) {
                 for ty in 0..s.min(h - y0) {
                     for tx in 0..s.min(w - x0) {
                         let wt = win[ty] * win[tx];
@@ -267,18 +312,22 @@ impl Cleaner {
             }
             batch.clear();
         };
-        let mut batch: Vec<(usize, usize, Vec<f32>)> = Vec::with_capacity(TILE_BATCH);
+        let mut batch = Vec::with_capacity(TILE_BATCH);
+        let cut = |plane: &[f32], y0: usize, x0: usize| {
+            let mut tile = vec![0.0f32; s * s];
+            for ty in 0..s.min(h - y0) {
+                for tx in 0..s.min(w - x0) {
+                    tile[ty * s + tx] = plane[(y0 + ty) * w + x0 + tx];
+                }
+            }
+            tile
+        };
         let xs = starts(w);
         for &y0 in &starts(h) {
             for &x0 in &xs {
-                let mut tile = vec![0.0f32; s * s];
-                for ty in 0..s.min(h - y0) {
-                    for tx in 0..s.min(w - x0) {
-                        tile[ty * s + tx] = img[(y0 + ty) * w + x0 + tx];
-                    }
-                }
+                let tile = cut(img, y0, x0);
                 if tile.iter().any(|&v| v != 0.0) {
-                    batch.push((y0, x0, tile));
+                    batch.push((y0, x0, tile, time.map(|t| cut(t, y0, x0))));
                 }
                 if batch.len() == TILE_BATCH {
                     run(&mut batch);

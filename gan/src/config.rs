@@ -32,6 +32,21 @@ pub struct ModelConfig {
     /// rounding (tanh(±1) = ±0.76), so training learns corrections rather than having to
     /// rebuild 1-cell walls through the 4× bottleneck first. Needs `input_nc == output_nc`.
     pub input_skip: f64,
+    /// One more input channel of G: when each cell was first observed (the time channel,
+    /// [`crate::data::time_feature`]); all zeros when a map has none. D still sees maps only.
+    #[serde(skip_serializing_if = "is_false")]
+    pub time_channel: bool,
+}
+
+fn is_false(b: &bool) -> bool {
+    !*b
+}
+
+impl ModelConfig {
+    /// Input channels of G: the map's `input_nc`, plus the time channel.
+    pub fn in_channels(&self) -> usize {
+        self.input_nc + self.time_channel as usize
+    }
 }
 
 impl Default for ModelConfig {
@@ -47,6 +62,7 @@ impl Default for ModelConfig {
             netf_nc: 256,
             native_tiles: false,
             input_skip: 0.0,
+            time_channel: false,
         }
     }
 }
@@ -155,6 +171,9 @@ pub struct GanConfig {
     pub checkpoint_every: u64,
     /// Held-out evaluation on testA vs paired targets every N iterations (0 = only at the end).
     pub eval_every: u64,
+    /// With `model.time_channel`: the probability that a training map's time channel is
+    /// zeroed, so the model also cleans maps without one (a PGM from another SLAM system).
+    pub time_dropout: f64,
 }
 
 impl Default for GanConfig {
@@ -193,6 +212,7 @@ impl Default for GanConfig {
             sample_every: 200,
             checkpoint_every: 200,
             eval_every: 0,
+            time_dropout: 0.0,
         }
     }
 }
@@ -215,6 +235,12 @@ impl GanConfig {
     /// Check the shapes fit together; the message names the key.
     pub fn validate(&self) -> Result<(), String> {
         self.model.validate()?;
+        if !(0.0..=1.0).contains(&self.time_dropout) {
+            return Err(format!(
+                "time_dropout: {} is not a probability in [0, 1]",
+                self.time_dropout
+            ));
+        }
         let len = crate::nets::generator_len(self.model.n_blocks);
         let mut prev = None;
         for &l in &self.nce_layers {

@@ -4,6 +4,10 @@
 //! optional `pairedB/` (the clean map of each trainA file, same name). Images are grey PNG/PGM
 //! in the map_saver palette (free 254, occupied 0, unknown 205), top row first; tensors use
 //! free +1, occupied −1, unknown 0 (`ogm::Cell::to_tensor`).
+//!
+//! Optional `trainA_time/` and `testA_time/` hold each erroneous map's time channel
+//! (`ogm::io::encode_time_png`), fed to a generator with `model.time_channel` as
+//! [`time_feature`].
 use std::path::{Path, PathBuf};
 
 use ogm::{Cell, Thresholds};
@@ -16,6 +20,50 @@ pub struct MapImage {
     pub name: String,
     pub size: usize,
     pub data: Vec<f32>,
+    /// The map's time channel as [`time_feature`] values (same layout), where it has one.
+    pub time: Option<Vec<f32>>,
+}
+
+/// The generator's time input for a cell first observed at fraction `t` of the run:
+/// 1 for the first scan down to 0.1 for the last, and 0 where never observed or where the map
+/// has no time channel (so "no channel" reads as "nothing known about time").
+pub fn time_feature(t: f32) -> f32 {
+    if t.is_nan() {
+        0.0
+    } else {
+        1.0 - 0.9 * t.clamp(0.0, 1.0)
+    }
+}
+
+/// The time features of a grid (bottom row first) as an image (top row first).
+pub fn time_image(time: &ogm::ProbGrid) -> Vec<f32> {
+    let w = time.width();
+    (0..time.height())
+        .rev()
+        .flat_map(|r| {
+            time.data()[r * w..(r + 1) * w]
+                .iter()
+                .map(|&t| time_feature(t))
+        })
+        .collect()
+}
+
+/// The generator's input planes of a map image: the map (repeated for `input_nc` channels),
+/// then, with `time_channel`, its time features or zeros where it has none.
+pub fn input_planes(
+    map: &[f32],
+    input_nc: usize,
+    time: Option<&[f32]>,
+    time_channel: bool,
+) -> Vec<f32> {
+    let mut v: Vec<f32> = (0..input_nc).flat_map(|_| map.iter().copied()).collect();
+    if time_channel {
+        match time {
+            Some(t) if t.len() == map.len() => v.extend_from_slice(t),
+            _ => v.extend(std::iter::repeat_n(0.0, map.len())),
+        }
+    }
+    v
 }
 
 /// Grey level → tensor value through map_server's default thresholds (so 254/0/205 map exactly
@@ -122,6 +170,26 @@ pub fn resize(src: &[f32], sw: usize, sh: usize, dw: usize, dh: usize) -> Vec<f3
     out
 }
 
+/// The time channel of `dir/name` (`<dir>_time/<name>`), resized to `size`, if there is one.
+fn load_time(dir: &Path, name: &str, size: usize) -> Result<Option<Vec<f32>>, GanError> {
+    let Some(folder) = dir.file_name() else {
+        return Ok(None);
+    };
+    let mut sibling = folder.to_os_string();
+    sibling.push(ogm::io::TIME_DIR_SUFFIX);
+    let path = dir.with_file_name(sibling).join(name);
+    if !path.is_file() {
+        return Ok(None);
+    }
+    let bytes = std::fs::read(&path).map_err(|e| GanError::io(&path, e))?;
+    let (w, h, t) = ogm::io::decode_time_png(&path, &bytes).map_err(|e| GanError::Image {
+        path: path.display().to_string(),
+        msg: e.to_string(),
+    })?;
+    let f: Vec<f32> = t.into_iter().map(time_feature).collect();
+    Ok(Some(resize(&f, w, h, size, size)))
+}
+
 /// One split of a dataset folder, loaded and resized to the model size.
 fn load_folder(dir: &Path, size: usize) -> Result<Vec<MapImage>, GanError> {
     let mut files: Vec<PathBuf> = std::fs::read_dir(dir)
@@ -142,10 +210,12 @@ fn load_folder(dir: &Path, size: usize) -> Result<Vec<MapImage>, GanError> {
                 .file_name()
                 .map(|n| n.to_string_lossy().into_owned())
                 .unwrap_or_default();
+            let time = load_time(dir, &name, size)?;
             Ok(MapImage {
                 name,
                 size,
                 data: resize(&d, w, h, size, size),
+                time,
             })
         })
         .collect()

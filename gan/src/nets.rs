@@ -363,6 +363,10 @@ pub struct Generator {
     /// `model.input_skip`: the output is `tanh(head + input_skip·input)` (0 = CUT).
     #[module(skip)]
     input_skip: f64,
+    /// Output channels: the skip adds the first `output_nc` input channels (the map, not the
+    /// time channel).
+    #[module(skip)]
+    output_nc: usize,
 }
 
 impl Generator {
@@ -370,7 +374,7 @@ impl Generator {
         let i = initializer(init, gain);
         let g = cfg.ngf;
         Generator {
-            stem: conv(cfg.input_nc, g, 7, 0, &i, dev),
+            stem: conv(cfg.in_channels(), g, 7, 0, &i, dev),
             stem_n: inorm(g, dev),
             down1: conv(g, 2 * g, 3, 1, &i, dev),
             down1_n: inorm(2 * g, dev),
@@ -385,6 +389,7 @@ impl Generator {
             up2_n: inorm(g, dev),
             head: conv(g, cfg.output_nc, 7, 0, &i, dev),
             input_skip: cfg.input_skip,
+            output_nc: cfg.output_nc,
         }
     }
 
@@ -435,7 +440,7 @@ impl Generator {
 
     /// The full pass, also returning the outputs of `layers` (CUT's `forward(x, layers)`).
     pub fn forward_with_taps(&self, x: Tensor<4>, layers: &[usize]) -> (Tensor<4>, Vec<Tensor<4>>) {
-        let input = (self.input_skip != 0.0).then(|| x.clone());
+        let input = (self.input_skip != 0.0).then(|| x.clone().narrow(1, 0, self.output_nc));
         let last = self.n_layers() - 1;
         let (x, mut feats) = self.run(x, layers, last);
         let x = self.output(x, input);
@@ -501,7 +506,7 @@ impl Generator {
         layers
             .iter()
             .map(|&l| match l {
-                0 => cfg.input_nc,
+                0 => cfg.in_channels(),
                 1..=3 => g,
                 4..=7 => 2 * g,
                 _ => 4 * g,

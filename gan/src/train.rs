@@ -28,12 +28,22 @@ use serde::{Deserialize, Serialize};
 
 use crate::config::{GanConfig, ModelConfig, PairedMode, QsMode};
 use crate::data::{
-    Dataset, MapScore, PairedTarget, encode_png, flip, known_fraction, paired_target,
+    Dataset, MapImage, MapScore, PairedTarget, encode_png, flip, known_fraction, paired_target,
     registered_target, score,
 };
 use crate::nce::{Anchors, PatchSampleF, patch_nce_loss, qs_attention, sample_patch_ids};
 use crate::nets::{Discriminator, Generator};
 use crate::{GanError, write_atomic};
+
+/// The draw of one iteration: a map with its time channel (`None` when it has none or it was
+/// dropped), an unpaired clean map, the map's supervised target, and the iteration's RNG.
+struct Sample {
+    a: Vec<f32>,
+    a_time: Option<Vec<f32>>,
+    b: Vec<f32>,
+    target: Option<PairedTarget>,
+    rng: ChaCha8Rng,
+}
 
 /// Losses of one iteration (the values logged to `losses.jsonl`).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
@@ -232,7 +242,7 @@ impl Trainer {
 
     /// The (A, B) pair of iteration `iter`: A in a seeded per-epoch order, B uniform, flips;
     /// with a paired term also A's supervised target and weights, flipped as A.
-    fn sample(&self, iter: u64) -> (Vec<f32>, Vec<f32>, Option<PairedTarget>, ChaCha8Rng) {
+    fn sample(&self, iter: u64) -> Sample {
         let ipe = self.iters_per_epoch();
         let epoch = iter / ipe;
         let mut order: Vec<u64> = (0..ipe).collect();
@@ -244,6 +254,7 @@ impl Trainer {
         let b_i = r.random_range(0..self.data.train_b.len());
         let s = self.data.size;
         let mut a = self.data.train_a[a_i].data.clone();
+        let mut a_time = self.data.train_a[a_i].time.clone();
         let mut b = self.data.train_b[b_i].data.clone();
         let mut t = match self.data.train_pairs.get(a_i) {
             Some(Some(truth)) if self.cfg.lambda_paired > 0.0 => {
@@ -271,6 +282,7 @@ impl Trainer {
         if self.cfg.flip {
             let (ah, av, bh, bv) = (r.random(), r.random(), r.random(), r.random());
             a = flip(&a, s, ah, av);
+            a_time = a_time.map(|t| flip(&t, s, ah, av));
             b = flip(&b, s, bh, bv);
             t = t.map(|p| PairedTarget {
                 target: flip(&p.target, s, ah, av),
@@ -278,15 +290,25 @@ impl Trainer {
                 walls: flip(&p.walls, s, ah, av),
             });
         }
-        (a, b, t, r)
+        // Drawn only for a time-channel model, so other runs keep their random streams.
+        if self.cfg.model.time_channel && r.random::<f64>() < self.cfg.time_dropout {
+            a_time = None;
+        }
+        Sample {
+            a,
+            a_time,
+            b,
+            target: t,
+            rng: r,
+        }
     }
 
-    fn image(&self, v: Vec<f32>) -> Tensor<4> {
+    /// The generator's input for a map (and its time channel), `[1, in_channels, s, s]`.
+    fn image(&self, v: Vec<f32>, time: Option<&[f32]>) -> Tensor<4> {
         let s = self.data.size;
-        let c = self.cfg.model.input_nc;
-        // Maps are single-channel; a multi-channel model gets the channel repeated.
-        let v: Vec<f32> = (0..c).flat_map(|_| v.iter().copied()).collect();
-        Tensor::from_data(TensorData::new(v, [1, c, s, s]), &self.dev)
+        let m = &self.cfg.model;
+        let v = crate::data::input_planes(&v, m.input_nc, time, m.time_channel);
+        Tensor::from_data(TensorData::new(v, [1, m.in_channels(), s, s]), &self.dev)
     }
 
     /// A one-channel `[1, 1, s, s]` tensor.
@@ -352,9 +374,15 @@ impl Trainer {
         let iter = self.iter;
         let epoch = (iter / self.iters_per_epoch()) as usize;
         let lr = self.cfg.lr_at_epoch(epoch);
-        let (a, b, paired, mut rng) = self.sample(iter);
-        let real_a = self.image(a);
-        let real_b = self.image(b);
+        let Sample {
+            a,
+            a_time,
+            b,
+            target: paired,
+            mut rng,
+        } = self.sample(iter);
+        let real_a = self.image(a, a_time.as_deref());
+        let real_b = self.image(b, None);
         // A supervised warm-up (`supervised_iters`) trains G on the paired term alone first.
         let warm_up = iter < self.cfg.supervised_iters;
         let adversarial = self.cfg.lambda_gan > 0.0 && !warm_up;
@@ -371,7 +399,7 @@ impl Trainer {
         } else {
             &[]
         };
-        let (fake, feats_k) = self.g.forward_with_taps(real, taps);
+        let (fake, feats_k) = self.g.forward_with_taps(real.clone(), taps);
         let fake_b = fake.clone().narrow(0, 0, 1);
         let loss_paired = paired.map(|p| {
             let y = fake_b.clone().narrow(1, 0, 1);
@@ -401,9 +429,10 @@ impl Trainer {
         // the scores are those of two separate passes, at one pass's op overhead). Skipped, with
         // the adversarial term, at `lambda_gan` 0 and in the warm-up: D could not reach G.
         let loss_d = adversarial.then(|| {
+            let real_map = real_b.narrow(1, 0, self.cfg.model.input_nc);
             let pred = self
                 .d
-                .forward(Tensor::cat(vec![fake_b.clone().detach(), real_b], 0));
+                .forward(Tensor::cat(vec![fake_b.clone().detach(), real_map], 0));
             let pred_fake = pred.clone().narrow(0, 0, 1);
             let pred_real = pred.narrow(0, 1, 1);
             let loss_d = (pred_fake.powf_scalar(2.0).mean()
@@ -427,6 +456,14 @@ impl Trainer {
         });
         // PatchNCE likewise only when it is weighted.
         let nces = if contrastive {
+            // The translation is encoded with its source's time channel: it is the same map,
+            // observed at the same times.
+            let fake = if self.cfg.model.time_channel {
+                let nc = self.cfg.model.input_nc;
+                Tensor::cat(vec![fake, real.narrow(1, nc, 1)], 1)
+            } else {
+                fake
+            };
             self.nce(&feats_k, fake, &mut rng)
         } else {
             Vec::new()
@@ -475,10 +512,11 @@ impl Trainer {
         }
     }
 
-    /// The generator's output for one image (values top row first), without autodiff.
-    pub fn translate(&self, data: &[f32]) -> Vec<f32> {
+    /// The generator's output for one image (values top row first) and its time channel,
+    /// without autodiff.
+    pub fn translate(&self, data: &[f32], time: Option<&[f32]>) -> Vec<f32> {
         let g = self.g.valid();
-        let x = self.image(data.to_vec());
+        let x = self.image(data.to_vec(), time);
         let x = Tensor::<4>::from_data(x.into_data(), &self.dev.clone().inner());
         let y = g.forward(x).narrow(1, 0, 1);
         y.into_data().try_into_vec_as::<f32>().unwrap_or_default()
@@ -502,7 +540,7 @@ impl Trainer {
         };
         for (i, tgt) in &self.data.test_pairs {
             let a = &self.data.test_a[*i].data;
-            let out = self.translate(a);
+            let out = self.translate(a, self.data.test_a[*i].time.as_deref());
             acc(&mut rep.input, score(a, a, &tgt.data));
             acc(&mut rep.output, score(&out, a, &tgt.data));
         }
@@ -513,7 +551,9 @@ impl Trainer {
     /// A PNG grid, one row per held-out map (up to 4): input | output | target.
     pub fn sample_grid(&self) -> Result<Vec<u8>, GanError> {
         let s = self.data.size;
-        let rows: Vec<(Vec<f32>, Option<Vec<f32>>)> = if self.data.test_pairs.is_empty() {
+        let with_truth = |m: &MapImage, t: Option<Vec<f32>>| (m.data.clone(), m.time.clone(), t);
+        type Row = (Vec<f32>, Option<Vec<f32>>, Option<Vec<f32>>);
+        let rows: Vec<Row> = if self.data.test_pairs.is_empty() {
             if self.data.test_a.is_empty() {
                 // Training maps the run actually uses, with their true maps where known.
                 self.a_index
@@ -521,7 +561,7 @@ impl Trainer {
                     .take(4)
                     .map(|&i| {
                         let t = self.data.train_pairs.get(i).cloned().flatten();
-                        (self.data.train_a[i].data.clone(), t.map(|t| t.data))
+                        with_truth(&self.data.train_a[i], t.map(|t| t.data))
                     })
                     .collect()
             } else {
@@ -529,7 +569,7 @@ impl Trainer {
                     .test_a
                     .iter()
                     .take(4)
-                    .map(|m| (m.data.clone(), None))
+                    .map(|m| with_truth(m, None))
                     .collect()
             }
         } else {
@@ -537,15 +577,15 @@ impl Trainer {
                 .test_pairs
                 .iter()
                 .take(4)
-                .map(|(i, t)| (self.data.test_a[*i].data.clone(), Some(t.data.clone())))
+                .map(|(i, t)| with_truth(&self.data.test_a[*i], Some(t.data.clone())))
                 .collect()
         };
         let gap = 4;
         let w = 3 * s + 2 * gap;
         let h = rows.len() * s + rows.len().saturating_sub(1) * gap;
         let mut img = vec![-1.0f32; w * h];
-        for (r, (a, t)) in rows.iter().enumerate() {
-            let out = self.translate(a);
+        for (r, (a, time, t)) in rows.iter().enumerate() {
+            let out = self.translate(a, time.as_deref());
             let tiles = [Some(a.clone()), Some(out), t.clone()];
             for (c, tile) in tiles.iter().enumerate() {
                 let Some(tile) = tile else { continue };

@@ -269,6 +269,7 @@ fn model_outputs_are_written_and_scored() {
         cleaner: &cleaner,
         options: Default::default(),
         name: "tiny random generator".into(),
+        use_time: true,
     };
     let opts = EvalOptions {
         data: data.clone(),

@@ -70,6 +70,7 @@ fn tiny() -> GanConfig {
             netf_nc: 16,
             native_tiles: false,
             input_skip: 0.0,
+            time_channel: false,
         },
         nce_layers: vec![0, 4, 8, 12],
         qs_layers: vec![3],
@@ -412,4 +413,97 @@ fn an_extreme_learning_rate_is_refused_and_a_non_finite_loss_is_flagged() {
         ..gan::StepLosses::default()
     };
     assert!(!nan.all_finite());
+}
+
+/// A time channel beside every erroneous map of `root`: first observed left to right.
+fn write_time_channels(root: &Path) {
+    for split in ["trainA", "testA"] {
+        let dst = root.join(format!("{split}_time"));
+        std::fs::create_dir_all(&dst).unwrap();
+        for e in std::fs::read_dir(root.join(split)).unwrap() {
+            let e = e.unwrap().path();
+            let meta = ogm::GridMeta::new(S, S, 0.05, ogm::Pose2::default());
+            let t = (0..S * S)
+                .map(|i| (i % S) as f32 / (S - 1) as f32)
+                .collect();
+            let g = ogm::ProbGrid::from_vec(meta, t).unwrap();
+            let p = dst.join(e.file_name().unwrap());
+            std::fs::write(&p, ogm::io::encode_time_png(&p, &g).unwrap()).unwrap();
+        }
+    }
+}
+
+#[test]
+fn time_channel_is_loaded_trained_with_dropout_and_optional_at_cleaning() {
+    let _guard = lock();
+    let dir = tempfile::tempdir().unwrap();
+    write_paired_dataset(dir.path());
+    write_time_channels(dir.path());
+    let data = Dataset::open(dir.path(), S).unwrap();
+    // Loaded as features: 1 for the first scan down to 0.1 for the last.
+    let t = data.train_a[0].time.as_ref().expect("trainA_time/ is read");
+    assert!(
+        (t[0] - 1.0).abs() < 1e-3 && (t[S - 1] - 0.1).abs() < 1e-3,
+        "{} {}",
+        t[0],
+        t[S - 1]
+    );
+    assert!(data.test_a[0].time.is_some());
+    let mut cfg = GanConfig {
+        lambda_paired: 10.0,
+        time_dropout: 0.5,
+        ..tiny()
+    };
+    cfg.model.time_channel = true;
+    let mut t = Trainer::new(cfg.clone(), data, dev()).unwrap();
+    let losses: Vec<_> = (0..40).map(|_| t.step()).collect();
+    assert!(losses.iter().all(|l| l.all_finite()), "{:?}", losses.last());
+    assert!(
+        losses.iter().all(|l| l.nce_x > 0.0 && l.d > 0.0),
+        "CUT's terms ran"
+    );
+    let run = dir.path().join("run");
+    std::fs::create_dir_all(&run).unwrap();
+    t.save_checkpoint(&run).unwrap();
+    let c = gan::Cleaner::load(&run.join("generator.bpk"), &Device::flex()).unwrap();
+    assert!(c.model().time_channel);
+    // The channel changes the output; a map without one (zeros) still cleans.
+    let map = room(4, 12, 28, 19);
+    let time: Vec<f32> = (0..S * S)
+        .map(|i| 1.0 - 0.9 * (i % S) as f32 / 31.0)
+        .collect();
+    let with = c.translate_batch_with_time(&[(&map, Some(&time))]);
+    let without = c.translate_batch(&[&map]);
+    assert_eq!((with[0].len(), without[0].len()), (S * S, S * S));
+    let diff: f32 = with[0]
+        .iter()
+        .zip(&without[0])
+        .map(|(a, b)| (a - b).abs())
+        .sum();
+    assert!(diff > 1e-3, "the time channel reaches the output ({diff})");
+    let meta = ogm::GridMeta::new(S, S, 0.05, ogm::Pose2::default());
+    let grid = ogm::TrinaryGrid::from_vec(
+        meta,
+        map.iter().map(|&v| ogm::Cell::from_tensor(v)).collect(),
+    )
+    .unwrap();
+    let plain = c.clean(&grid);
+    assert_eq!((plain.width(), plain.height()), (S, S));
+    assert!(
+        plain.counts().1 > 0,
+        "free space survives cleaning without a channel"
+    );
+    // A time channel of another size is not used (the same result as none).
+    let other = ogm::ProbGrid::new(
+        ogm::GridMeta::new(S + 1, S, 0.05, ogm::Pose2::default()),
+        0.5,
+    );
+    assert_eq!(c.clean_timed(&grid, Some(&other)).data(), plain.data());
+    // A dropout that is not a probability is refused, naming the key.
+    let bad = GanConfig {
+        time_dropout: 1.5,
+        ..cfg
+    };
+    let err = bad.validate().unwrap_err();
+    assert!(err.contains("time_dropout"), "{err}");
 }

@@ -4,6 +4,7 @@
 //! the ROS map_saver trinary palette (free 254, occupied 0, unknown 205) with `free_thresh 0.196`
 //! and `occupied_thresh 0.65`, which load back to the very same classes. See the README.
 
+mod channels;
 mod error;
 mod map;
 mod out_dir;
@@ -12,6 +13,10 @@ mod preview;
 mod seal;
 mod yaml;
 
+pub use channels::{
+    TIME_DIR_SUFFIX, decode_time_png, encode_time_png, load_time_png, pixel_to_time, time_path_for,
+    time_to_pixel,
+};
 pub use error::MapIoError;
 pub use map::{
     MapFile, MapMode, MapParams, SaveOptions, load_image_as_map, load_map, save_map, save_prob_map,

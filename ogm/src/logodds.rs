@@ -38,6 +38,10 @@ impl Default for LogOddsParams {
 pub struct LogOddsGrid {
     logodds: Grid<f32>,
     observed: Grid<bool>,
+    /// Scans begun before the one that first observed each cell (the time channel).
+    first_scan: Vec<u32>,
+    /// Scans begun so far (not wrapped, unlike `scan_id`).
+    n_scans: u32,
     touched: Vec<u32>,
     scan_id: u32,
     l_hit: f32,
@@ -51,6 +55,8 @@ impl LogOddsGrid {
         LogOddsGrid {
             logodds: Grid::new(meta, 0.0),
             observed: Grid::new(meta, false),
+            first_scan: vec![0; meta.len()],
+            n_scans: 0,
             touched: vec![0; meta.len()],
             scan_id: 0,
             l_hit: logit(params.p_hit) as f32,
@@ -74,6 +80,7 @@ impl LogOddsGrid {
 
     /// Start a new scan: cells may be updated once more.
     pub fn begin_scan(&mut self) {
+        self.n_scans = self.n_scans.saturating_add(1);
         self.scan_id = self.scan_id.wrapping_add(1);
         if self.scan_id == 0 {
             self.touched.iter_mut().for_each(|t| *t = 0);
@@ -92,7 +99,35 @@ impl LogOddsGrid {
         self.touched[i] = self.scan_id;
         let l = &mut self.logodds.data_mut()[i];
         *l = (*l + delta).clamp(self.l_min, self.l_max);
-        self.observed.data_mut()[i] = true;
+        let seen = &mut self.observed.data_mut()[i];
+        if !*seen {
+            *seen = true;
+            self.first_scan[i] = self.n_scans.saturating_sub(1);
+        }
+    }
+
+    /// Scans inserted so far.
+    pub fn n_scans(&self) -> u32 {
+        self.n_scans
+    }
+
+    /// The time channel ([`crate::io::encode_time_png`]): when each cell was first observed,
+    /// as a fraction of the scans inserted (0 = the first, 1 = the last), NaN where never.
+    /// Scans must be inserted in the order they were recorded.
+    pub fn first_seen(&self) -> ProbGrid {
+        let span = self.n_scans.saturating_sub(1).max(1) as f32;
+        let mut t = Grid::new(*self.meta(), f32::NAN);
+        for ((v, &f), &o) in t
+            .data_mut()
+            .iter_mut()
+            .zip(&self.first_scan)
+            .zip(self.observed.data())
+        {
+            if o {
+                *v = f as f32 / span;
+            }
+        }
+        t
     }
 
     /// One scan from `origin` (world metres) to beam end points; `hit[k]` says whether end point
@@ -183,5 +218,29 @@ mod tests {
         g.insert_scan((0.5, 0.5), &[(5.5, 0.5), (5.5, 0.6)], &[false, false]);
         let l = g.logodds().get(3, 0).copied().unwrap();
         assert!((l as f64 - logit(0.49)).abs() < 1e-6);
+    }
+
+    #[test]
+    fn first_seen_is_the_scan_order_of_first_observation() {
+        let meta = GridMeta::new(20, 3, 0.1, Default::default());
+        let mut g = LogOddsGrid::new(meta, LogOddsParams::default());
+        // Three scans from the left edge, each reaching 0.5 m further; the first is seen again.
+        for k in 0..3 {
+            g.insert_scan((0.05, 0.15), &[(0.55 + 0.5 * k as f64, 0.15)], &[true]);
+        }
+        g.insert_scan((0.05, 0.15), &[(0.35, 0.15)], &[false]);
+        let t = g.first_seen();
+        assert_eq!(g.n_scans(), 4);
+        assert_eq!(t.get(0, 1), Some(&0.0));
+        assert_eq!(t.get(5, 1), Some(&0.0), "first scan's hit");
+        assert!(
+            (t.get(8, 1).unwrap() - 1.0 / 3.0).abs() < 1e-6,
+            "second scan"
+        );
+        assert!(
+            (t.get(15, 1).unwrap() - 2.0 / 3.0).abs() < 1e-6,
+            "third scan"
+        );
+        assert!(t.get(19, 1).unwrap().is_nan(), "never observed");
     }
 }

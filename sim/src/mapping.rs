@@ -27,6 +27,12 @@ pub struct MapBuilder {
     l_max: f32,
     cells: Vec<CellState>,
     observed: Vec<bool>,
+    /// Per cell, the number of scans inserted before the one that first observed it (the time
+    /// channel: drift grows with time, so of two conflicting walls the earlier is nearer the
+    /// truth). Meaningless where `observed` is false.
+    first_scan: Vec<u32>,
+    /// Scans inserted so far (not wrapped, unlike `scan_id`).
+    n_scans: u32,
     scan_id: u32,
     n_observed: usize,
     n_observed_plan: usize,
@@ -50,6 +56,8 @@ impl MapBuilder {
             l_max: logit(cfg.p_max) as f32,
             cells: vec![CellState::default(); meta.len()],
             observed: vec![false; meta.len()],
+            first_scan: vec![0; meta.len()],
+            n_scans: 0,
             scan_id: 0,
             n_observed: 0,
             n_observed_plan: 0,
@@ -64,6 +72,8 @@ impl MapBuilder {
             .iter_mut()
             .for_each(|c| *c = CellState::default());
         self.observed.iter_mut().for_each(|o| *o = false);
+        self.first_scan.iter_mut().for_each(|t| *t = 0);
+        self.n_scans = 0;
         self.scan_id = 0;
         self.n_observed = 0;
         self.n_observed_plan = 0;
@@ -92,6 +102,7 @@ impl MapBuilder {
     }
 
     pub fn begin_scan(&mut self) {
+        self.n_scans = self.n_scans.saturating_add(1);
         self.scan_id = self.scan_id.wrapping_add(1);
         if self.scan_id == 0 {
             self.cells.iter_mut().for_each(|c| c.stamp = 0);
@@ -131,6 +142,7 @@ impl MapBuilder {
         }
         if !seen {
             self.observed[i] = true;
+            self.first_scan[i] = self.n_scans.saturating_sub(1);
             self.n_observed += 1;
             if plan_free[i] {
                 self.n_observed_plan += 1;
@@ -215,6 +227,26 @@ impl MapBuilder {
     /// Trinary export (a copy of [`Self::trinary`]).
     pub fn to_trinary(&self) -> TrinaryGrid {
         self.grid.clone()
+    }
+
+    /// Scans inserted so far.
+    pub fn n_scans(&self) -> u32 {
+        self.n_scans
+    }
+
+    /// The time channel: when each cell was first observed, as a fraction of the run so far
+    /// (0 = the first scan, 1 = the last), NaN where never observed. The same convention as
+    /// `slam`'s mapper, so a model sees the same channel from either.
+    pub fn first_seen(&self) -> ogm::ProbGrid {
+        let span = self.n_scans.saturating_sub(1).max(1) as f32;
+        let data = self
+            .first_scan
+            .iter()
+            .zip(&self.observed)
+            .map(|(&t, &o)| if o { t as f32 / span } else { f32::NAN })
+            .collect();
+        ogm::ProbGrid::from_vec(self.meta, data)
+            .unwrap_or_else(|| ogm::ProbGrid::new(self.meta, f32::NAN))
     }
 
     /// Occupancy probabilities (NaN where never observed).
@@ -311,5 +343,44 @@ mod tests {
         }
         assert!(n.iter().all(|&k| k > 0), "all three classes occur: {n:?}");
         assert_eq!(m.to_trinary().data(), m.trinary().data());
+    }
+
+    #[test]
+    fn first_seen_matches_the_log_odds_grid_of_the_same_scans() {
+        let meta = GridMeta::new(40, 40, 0.1, Pose2::default());
+        let plan = vec![true; meta.len()];
+        let c = cfg(MapUpdate::LogOdds);
+        let mut m = MapBuilder::new(meta, &c);
+        let mut g = ogm::LogOddsGrid::new(
+            meta,
+            ogm::LogOddsParams {
+                p_hit: c.p_hit,
+                p_miss: c.p_miss,
+                p_min: c.p_min,
+                p_max: c.p_max,
+            },
+        );
+        for k in 0..60 {
+            let a = k as f64 * 0.37;
+            let r = 0.5 + (k % 17) as f64 * 0.2;
+            let o = [2.0 + 0.01 * k as f64, 2.0];
+            let end = [o[0] + r * a.cos(), o[1] + r * a.sin()];
+            m.insert_scan(o, &[end], &[k % 3 != 0], &plan);
+            g.insert_scan((o[0], o[1]), &[(end[0], end[1])], &[k % 3 != 0]);
+        }
+        let (a, b) = (m.first_seen(), g.first_seen());
+        let mut seen = 0;
+        for (x, y) in a.data().iter().zip(b.data()) {
+            assert!(
+                x.is_nan() == y.is_nan() && (x.is_nan() || x == y),
+                "{x} vs {y}"
+            );
+            seen += !x.is_nan() as usize;
+        }
+        assert!(seen > 100, "{seen} cells observed");
+        assert!(
+            a.data().iter().any(|&t| t > 0.9),
+            "late cells reach the end of the run"
+        );
     }
 }

@@ -5,8 +5,8 @@ use std::path::{Path, PathBuf};
 use std::sync::mpsc;
 use std::thread::JoinHandle;
 
-use ogm::TrinaryGrid;
 use ogm::io::{MapIoError, SaveOptions, save_map, write_png_preview};
+use ogm::{ProbGrid, TrinaryGrid};
 
 #[derive(Debug, thiserror::Error)]
 pub enum CleaningError {
@@ -23,15 +23,18 @@ pub enum CleaningError {
 
 /// Writes `OUT/map_clean.yaml` (+ `.pgm`) after every cleaned snapshot and `map_clean.png` once
 /// at the end.
+/// A map snapshot and its time channel ([`ogm::LogOddsGrid::first_seen`]).
+pub type Snapshot = (TrinaryGrid, Option<ProbGrid>);
+
 pub struct BackgroundCleaner {
-    tx: mpsc::SyncSender<Option<TrinaryGrid>>,
+    tx: mpsc::SyncSender<Option<Snapshot>>,
     handle: JoinHandle<Result<Option<TrinaryGrid>, CleaningError>>,
 }
 
 impl BackgroundCleaner {
     /// Start the thread; the model is loaded there, so a bad model path surfaces at `finish`.
     pub fn spawn(model: &Path, out: &Path) -> BackgroundCleaner {
-        let (tx, rx) = mpsc::sync_channel::<Option<TrinaryGrid>>(1);
+        let (tx, rx) = mpsc::sync_channel::<Option<Snapshot>>(1);
         let (model, out) = (model.to_path_buf(), out.to_path_buf());
         let handle = std::thread::spawn(move || {
             let cleaner = gan::Cleaner::load(&model, &gan::default_device()).map_err(|source| {
@@ -41,8 +44,8 @@ impl BackgroundCleaner {
                 }
             })?;
             let mut last = None;
-            while let Ok(Some(grid)) = rx.recv() {
-                let clean = cleaner.clean(&grid);
+            while let Ok(Some((grid, time))) = rx.recv() {
+                let clean = cleaner.clean_timed(&grid, time.as_ref());
                 save_map(out.join("map_clean.yaml"), &clean, &SaveOptions::default())?;
                 last = Some(clean);
             }
@@ -55,14 +58,14 @@ impl BackgroundCleaner {
     }
 
     /// Offer a snapshot without blocking; dropped if the cleaner is still on the previous one.
-    pub fn offer(&self, grid: TrinaryGrid) {
-        let _ = self.tx.try_send(Some(grid));
+    pub fn offer(&self, snapshot: Snapshot) {
+        let _ = self.tx.try_send(Some(snapshot));
     }
 
     /// Clean the final map (waiting for the thread) and stop; returns that cleaned map (`None`
     /// only if the thread took no snapshot at all).
-    pub fn finish(self, grid: TrinaryGrid) -> Result<Option<TrinaryGrid>, CleaningError> {
-        let _ = self.tx.send(Some(grid));
+    pub fn finish(self, snapshot: Snapshot) -> Result<Option<TrinaryGrid>, CleaningError> {
+        let _ = self.tx.send(Some(snapshot));
         let _ = self.tx.send(None);
         drop(self.tx);
         self.handle.join().map_err(|_| CleaningError::Panicked)?

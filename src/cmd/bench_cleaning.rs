@@ -35,6 +35,7 @@ pub fn run(b: &CleaningBench) -> anyhow::Result<()> {
                 ..gan::clean::CleanOptions::default()
             },
             name: b.model.display().to_string(),
+            use_time: true,
         };
         let opts = EvalOptions {
             data: data.clone(),

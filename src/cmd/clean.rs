@@ -17,6 +17,11 @@ pub struct Args {
     out: PathBuf,
     #[command(flatten)]
     clean: CleanFlags,
+    /// The map's time channel (when each cell was first observed, as `ganslam map` writes
+    /// it). Default: `<map stem>.time.png` beside the map, if it exists. Only a model trained
+    /// with `time_channel` reads it; it cleans maps without one too.
+    #[arg(long)]
+    time: Option<PathBuf>,
     /// Metres per pixel of a bare image input.
     #[arg(long, default_value_t = 0.05)]
     resolution: f64,
@@ -100,6 +105,29 @@ pub fn load_any_map(path: &Path, params: &MapParams) -> anyhow::Result<MapFile> 
     })
 }
 
+/// The time channel for `map_path`'s grid: `explicit`, else `<stem>.time.png` beside the map
+/// if it exists. Read only for a model with `time_channel`; an explicit file of the wrong size
+/// is an error naming it.
+pub fn load_time_channel(
+    explicit: Option<&Path>,
+    map_path: &Path,
+    grid: &ogm::TrinaryGrid,
+    cleaner: &gan::Cleaner,
+) -> anyhow::Result<Option<ogm::ProbGrid>> {
+    if !cleaner.model().time_channel {
+        return Ok(None);
+    }
+    let sibling = ogm::io::time_path_for(map_path);
+    let path = match explicit {
+        Some(p) => p.to_path_buf(),
+        None if sibling.is_file() => sibling,
+        None => return Ok(None),
+    };
+    let t = ogm::io::load_time_png(&path, grid.meta())?;
+    eprintln!("time channel: {}", path.display());
+    Ok(Some(t))
+}
+
 /// A generator from its weights (with its `<stem>.json` beside them), naming the file on error.
 pub fn load_cleaner(path: &Path, dev: &gan::Device) -> anyhow::Result<gan::Cleaner> {
     gan::Cleaner::load(path, dev).with_context(|| format!("loading generator {}", path.display()))
@@ -116,12 +144,14 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let mode = opts.mode;
     // The confidence filter: probabilities (scale maps) against the thresholds; trinary maps
     // are already classified by map_server's rule on load.
-    let t0 = std::time::Instant::now();
-    let cleaned = if map.mode == MapMode::Scale {
-        cleaner.clean_prob(&map.image_occ, &opts)
+    let grid = if map.mode == MapMode::Scale {
+        map.image_occ.to_trinary(&opts.thresholds)
     } else {
-        cleaner.clean_with(&map.to_trinary(), &opts)
+        map.to_trinary()
     };
+    let time = load_time_channel(args.time.as_deref(), &args.map, &grid, &cleaner)?;
+    let t0 = std::time::Instant::now();
+    let cleaned = cleaner.clean_with_time(&grid, time.as_ref(), &opts);
     let img = save_map(&args.out, &cleaned, &SaveOptions::default())?;
     let (u, f, o) = cleaned.counts();
     eprintln!(

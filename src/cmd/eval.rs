@@ -48,6 +48,10 @@ pub struct Args {
     grid: usize,
     #[command(flatten)]
     clean: super::clean::CleanFlags,
+    /// Do not feed the dataset's time channels (`testA_time/`) to a time-channel model: it
+    /// cleans the maps as if they had none (what the channel buys is the difference).
+    #[arg(long)]
+    no_time: bool,
     /// Also vectorise truth rasters, inputs and outputs and score them against the true
     /// polygons (pairedB_poly/) → OUT/vector_scores.{json,md}.
     #[arg(long)]
@@ -81,6 +85,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
                 .as_ref()
                 .map(|p| p.display().to_string())
                 .unwrap_or_default(),
+            use_time: !args.no_time,
         },
         None => Subject::Baseline,
     };

@@ -159,6 +159,15 @@ fn trinary(mapper: &Mapper2d) -> TrinaryGrid {
     mapper.render().to_trinary(&mapper.config().thresholds())
 }
 
+/// The map and its time channel (when each cell was first observed, by node order).
+fn snapshot(mapper: &Mapper2d) -> slam::cleaning::Snapshot {
+    let lo = mapper.render();
+    (
+        lo.to_trinary(&mapper.config().thresholds()),
+        Some(lo.first_seen()),
+    )
+}
+
 /// A map's scores as a table row and JSON.
 fn scores_json(m: &MapMetrics) -> serde_json::Value {
     serde_json::json!({
@@ -287,16 +296,20 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             && mapper.nodes().len() >= last_clean + args.clean_every
         {
             last_clean = mapper.nodes().len();
-            c.offer(trinary(&mapper));
+            c.offer(snapshot(&mapper));
         }
     }
     let stats = mapper.finish();
     let map_s = t0.elapsed().as_secs_f64();
     pb.finish_and_clear();
 
-    let grid = trinary(&mapper);
+    let (grid, time) = snapshot(&mapper);
     let traj = mapper.trajectory();
     save_map(args.out.join("map.yaml"), &grid, &SaveOptions::default())?;
+    if let Some(t) = &time {
+        let p = ogm::io::time_path_for(&args.out.join("map.yaml"));
+        write_atomic(&p, &ogm::io::encode_time_png(&p, t)?)?;
+    }
     let path: Vec<(f64, f64)> = traj.poses.iter().map(|p| (p.x, p.y)).collect();
     write_png_preview(
         args.out.join("map.png"),
@@ -321,7 +334,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         cfg.resolution
     );
     let clean = match cleaner {
-        Some(c) => c.finish(grid.clone())?,
+        Some(c) => c.finish((grid.clone(), time))?,
         None => None,
     };
     if let Some(mut m) = mcap {
@@ -427,7 +440,10 @@ fn map_clouds(args: &Args) -> anyhow::Result<()> {
         grid.height()
     );
     let clean = match &args.model {
-        Some(model) => BackgroundCleaner::spawn(model, &args.out).finish(grid.clone())?,
+        Some(model) => {
+            let time = run.mapper.render().first_seen();
+            BackgroundCleaner::spawn(model, &args.out).finish((grid.clone(), Some(time)))?
+        }
         None => None,
     };
     if let Some(t) = score_against_truth(args, &run.mapper.trajectory(), &grid, clean.as_ref())? {

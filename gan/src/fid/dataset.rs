@@ -22,12 +22,23 @@ pub struct Sample {
     pub input: PathBuf,
     /// Clean map in the input's frame.
     pub truth: PathBuf,
+    /// The input's time channel (`<split>A_time/<name>`), where the dataset has one.
+    pub time: Option<PathBuf>,
     pub policy: Option<String>,
     pub severity: Option<f64>,
     pub coverage: Option<f64>,
     /// The paper's error types present in the sample (see [`error_types`]), or `error_free`.
     pub error_types: Vec<&'static str>,
     pub resolution: f64,
+}
+
+/// `DIR_time/NAME` beside `DIR/NAME`, if that file exists.
+pub fn time_sibling(input: &std::path::Path) -> Option<PathBuf> {
+    let dir = input.parent()?;
+    let mut sib = dir.file_name()?.to_os_string();
+    sib.push(ogm::io::TIME_DIR_SUFFIX);
+    let p = dir.with_file_name(sib).join(input.file_name()?);
+    p.is_file().then_some(p)
 }
 
 /// The paper's five SLAM error types (plus PseudoSLAM's own noise) present in one manifest
@@ -134,6 +145,7 @@ fn from_manifest(data: &Path, manifest: &Path, split: &str) -> Result<Vec<Sample
         let coverage = v.get("coverage").and_then(Value::as_f64);
         out.push(Sample {
             name: name.trim_end_matches(".png").to_string(),
+            time: time_sibling(&input),
             input,
             truth,
             policy: s("policy").map(str::to_string),
@@ -173,6 +185,7 @@ fn from_folders(data: &Path, split: &str) -> Result<Vec<Sample>, FidError> {
         }
         out.push(Sample {
             name: file.to_string_lossy().trim_end_matches(".png").to_string(),
+            time: time_sibling(&input),
             input,
             truth,
             policy: None,

@@ -5,10 +5,10 @@
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
-use ogm::io::{MapParams, load_image_as_map, write_atomic};
+use ogm::io::{MapParams, load_image_as_map, load_time_png, write_atomic};
 use ogm::metrics::scorecard::scorecard;
 use ogm::metrics::{MetricsOptions, compare, known_mask};
-use ogm::{Cell, TrinaryGrid};
+use ogm::{Cell, ProbGrid, TrinaryGrid};
 use rand::SeedableRng;
 use rand::seq::SliceRandom;
 use rand_chacha::ChaCha8Rng;
@@ -27,16 +27,19 @@ pub enum Subject<'a> {
         cleaner: &'a Cleaner,
         options: CleanOptions,
         name: String,
+        /// Feed the samples' time channels to a time-channel model (false: clean as if the
+        /// maps had none, to measure what the channel buys).
+        use_time: bool,
     },
 }
 
 impl Subject<'_> {
-    fn apply(&self, input: &TrinaryGrid) -> TrinaryGrid {
+    fn apply(&self, input: &TrinaryGrid, time: Option<&ProbGrid>) -> TrinaryGrid {
         match self {
             Subject::Baseline => input.clone(),
             Subject::Model {
                 cleaner, options, ..
-            } => cleaner.clean_with(input, options),
+            } => cleaner.clean_with_time(input, time, options),
         }
     }
     fn name(&self) -> String {
@@ -285,6 +288,21 @@ pub struct EvalReport {
     pub samples: Vec<SampleResult>,
 }
 
+/// A sample's time channel, when it has one and the subject reads it (`--no-time` hides it).
+fn load_time(
+    s: &Sample,
+    input: &TrinaryGrid,
+    subject: &Subject,
+) -> Result<Option<ProbGrid>, FidError> {
+    let reads = matches!(subject, Subject::Model { cleaner, use_time: true, .. } if cleaner.model().time_channel);
+    match &s.time {
+        Some(p) if reads => load_time_png(p, input.meta())
+            .map(Some)
+            .map_err(|e| FidError::Dataset(e.to_string())),
+        _ => Ok(None),
+    }
+}
+
 fn load_grid(s: &Sample, p: &Path) -> Result<TrinaryGrid, FidError> {
     load_image_as_map(p, &MapParams::new(s.resolution))
         .map(|m| m.to_trinary())
@@ -415,7 +433,8 @@ pub fn run_eval(
                 ),
             ));
         }
-        let output = subject.apply(&input);
+        let time = load_time(s, &input, subject)?;
+        let output = subject.apply(&input, time.as_ref());
         let in_scores =
             score(&input, &input, &truth, tol).map_err(|e| FidError::file(&s.input, e))?;
         let out_scores = if baseline {
@@ -523,7 +542,8 @@ pub fn run_eval(
             let s = &samples[i];
             let input = load_grid(s, &s.input)?;
             let truth = load_grid(s, &s.truth)?;
-            let output = subject.apply(&input);
+            let time = load_time(s, &input, subject)?;
+            let output = subject.apply(&input, time.as_ref());
             rows.push([input, output, truth]);
         }
         let (w, h, px) = grid_image(&rows, 160);

@@ -189,10 +189,15 @@ pub fn write_outputs(
         msg: e.to_string(),
     };
     std::fs::create_dir_all(out).map_err(|e| oerr(out, &e))?;
-    let grid = run.mapper.render().to_trinary(&cfg.mapper.thresholds());
+    let lo = run.mapper.render();
+    let grid = lo.to_trinary(&cfg.mapper.thresholds());
     let traj = run.mapper.trajectory();
     let p = out.join("map.yaml");
     save_map(&p, &grid, &SaveOptions::default()).map_err(|e| oerr(&p, &e))?;
+    let p = ogm::io::time_path_for(&p);
+    ogm::io::encode_time_png(&p, &lo.first_seen())
+        .map_err(|e| oerr(&p, &e))
+        .and_then(|b| ogm::io::write_atomic(&p, &b).map_err(|e| oerr(&p, &e)))?;
     let path: Vec<(f64, f64)> = traj.poses.iter().map(|p| (p.x, p.y)).collect();
     let p = out.join("map.png");
     write_png_preview(
