@@ -10,6 +10,7 @@
 pub mod bootstrap;
 pub mod clean;
 pub mod config;
+pub mod curve;
 pub mod data;
 pub mod direct_conv;
 pub mod fid;

@@ -35,6 +35,9 @@ pub struct Args {
     /// Shipped generator.
     #[arg(long, default_value = "models/cpu-small/generator.bpk")]
     model: PathBuf,
+    /// Training recipe of the demo's short `train` stage (the shipped model's preset).
+    #[arg(long, default_value = "configs/gan/cpu-time.json")]
+    recipe: PathBuf,
     /// Shipped learned exploration policy.
     #[arg(long, default_value = "models/ppo-small/policy.bpk")]
     agent: PathBuf,
@@ -212,6 +215,29 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         ]),
         super::generate::run,
     );
+
+    // 3b. Training: a short run of the shipped recipe on the demo's own pairs (resized to the
+    // recipe's tile size), so a fresh machine shows training and its loss curve too.
+    if generated {
+        run_stage(
+            &mut stages,
+            "train",
+            words(&[
+                &"--data",
+                &data_dir,
+                &"--config",
+                &args.recipe,
+                &"--max-iters",
+                &"300",
+                &"--supervised-iters",
+                &"260",
+                &"--out",
+                &out.join("train"),
+                &"--force",
+            ]),
+            super::train::run,
+        );
+    }
 
     // 4. Shipped generator vs the uncleaned inputs, on held-out pairs (the test split if it has
     // samples; the shipped model never saw any of these plans either way).
@@ -448,6 +474,18 @@ fn report_markdown(args: &Args, stages: &[Stage], total: f64) -> String {
             md,
             "\nErroneous map | paired clean map:\n\n![pairs](pairs.png)"
         );
+    }
+
+    let _ = writeln!(md, "\n## 3b. A short training run (`train`)\n");
+    let _ = writeln!(
+        md,
+        "300 iterations of the shipped recipe (`{}`: 260 of the supervised warm-up, then CUT with \
+         QS-Attn, identity NCE and the paired term) on the demo's training pairs, from scratch. \
+         Each panel is one loss (running mean, own scale): paired first, then NCE, G_GAN, D.\n",
+        args.recipe.display()
+    );
+    if out.join("train/losses.png").exists() {
+        let _ = writeln!(md, "![loss curves](train/losses.png)");
     }
 
     let _ = writeln!(md, "\n## 4. Cleaning with the shipped generator (`eval`)\n");

@@ -22,6 +22,10 @@ pub struct Args {
     /// Override the preset's iteration cap (0 = the preset's epochs).
     #[arg(long)]
     max_iters: Option<u64>,
+    /// Override the preset's supervised warm-up (`supervised_iters`), e.g. to see CUT's
+    /// losses within a short run.
+    #[arg(long)]
+    supervised_iters: Option<u64>,
     /// Start over in an OUT that holds a run (its logs are emptied and its checkpoint replaced),
     /// or write into a folder that is not a `train` run.
     #[arg(long)]
@@ -62,6 +66,9 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         refuse_restart(&args, &cfg)?;
         if let Some(m) = args.max_iters {
             cfg.max_iters = m;
+        }
+        if let Some(w) = args.supervised_iters {
+            cfg.supervised_iters = w;
         }
         let data = Dataset::open(&args.data, cfg.model.size)?;
         Trainer::new(cfg, data, dev)?
@@ -104,6 +111,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     gan::write_atomic(&samples.join(format!("iter_{:07}.png", trainer.iter)), &png)?;
     let ev = trainer.evaluate();
     append_jsonl(&evals, &ev)?;
+    write_loss_curve(&losses, &args.out.join("losses.png"))?;
     if let Some(l) = last {
         eprintln!(
             "done: {} iterations; last D {:.4} G_GAN {:.4} NCE_X {:.4} NCE_Y {:.4}",
@@ -130,6 +138,22 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         );
     }
     eprintln!("generator: {}", args.out.join("generator.bpk").display());
+    Ok(())
+}
+
+/// `losses.png` from the run's whole `losses.jsonl` ([`gan::curve::loss_curve_png`]).
+fn write_loss_curve(log: &std::path::Path, png: &std::path::Path) -> anyhow::Result<()> {
+    let text =
+        std::fs::read_to_string(log).with_context(|| format!("reading {}", log.display()))?;
+    let losses: Vec<gan::StepLosses> = text
+        .lines()
+        .enumerate()
+        .map(|(i, l)| {
+            serde_json::from_str(l).with_context(|| format!("{} line {}", log.display(), i + 1))
+        })
+        .collect::<anyhow::Result<_>>()?;
+    let (bytes, _) = gan::curve::loss_curve_png(&losses)?;
+    gan::write_atomic(png, &bytes)?;
     Ok(())
 }
 
