@@ -7,6 +7,7 @@
 //! * [`eval`]: coverage of policies over plans (`ganslam eval-agent`).
 //! * [`generate`]: the paired-dataset generator (`ganslam generate`).
 //! * [`learned`]: the PPO-trained exploration agent (`ganslam train-agent`, `learned:PATH`).
+//! * [`realism`]: SSIM of simulated maps of a drawn plan against a real map of the building.
 //! * [`seed`]: stable per-sample seeds.
 //! * [`survey3d`]: a synthetic VLP-16 survey of a plan with its ground truth (`ganslam simulate-3d`).
 
@@ -19,6 +20,7 @@ pub mod generate;
 pub mod learned;
 mod policy;
 pub mod random;
+pub mod realism;
 pub mod seed;
 pub mod survey3d;
 

@@ -160,81 +160,105 @@ impl World {
             })
             .filter(|s| s.length() > 0.0)
             .collect();
+        let mut occupied: Vec<bool> = plan_free.iter().map(|f| !f).collect();
+        let furniture = place_furniture(&meta, &plan_free, &mut occupied, &mut segments, cfg, seed);
+        Ok(World::assemble(
+            plan.id.clone(),
+            cfg,
+            meta,
+            occupied,
+            plan_free,
+            segments,
+            furniture,
+        ))
+    }
+
+    /// The world of a clean raster plan (a map_server image, e.g. a drawn floor plan) in its
+    /// own frame: free cells are floor, occupied and unknown cells are obstacles. It is
+    /// resampled to the config's resolution (a cell is an obstacle if any plan cell it overlaps
+    /// is, so 1-pixel walls stay closed), its walls are the boundary edges between floor and
+    /// obstacle cells, and furniture is drawn from `seed` as for a HouseExpo plan.
+    pub fn from_raster(
+        id: &str,
+        plan: &TrinaryGrid,
+        cfg: &SimConfig,
+        seed: u64,
+    ) -> Result<World, SimError> {
+        cfg.validate()?;
+        let pm = *plan.meta();
+        let res = cfg.resolution_m;
+        let (w, h) = (
+            (pm.width as f64 * pm.resolution / res).ceil().max(1.0),
+            (pm.height as f64 * pm.resolution / res).ceil().max(1.0),
+        );
+        if w * h > cfg.max_cells as f64 {
+            return Err(SimError::TooLarge {
+                plan: id.to_string(),
+                width: w as u64,
+                height: h as u64,
+                resolution: res,
+                cells: (w * h) as u64,
+                max_cells: cfg.max_cells,
+            });
+        }
+        let meta = GridMeta::new(w as usize, h as usize, res, pm.origin);
+        let obstacle = |x0: f64, x1: f64, y0: f64, y1: f64| {
+            let (a, b) = pm.world_to_grid(x0, y0);
+            let (c, d) = pm.world_to_grid(x1, y1);
+            let (ix0, ix1) = (
+                a.floor() as i64,
+                (c.ceil() as i64 - 1).max(a.floor() as i64),
+            );
+            let (iy0, iy1) = (
+                b.floor() as i64,
+                (d.ceil() as i64 - 1).max(b.floor() as i64),
+            );
+            (iy0..=iy1)
+                .any(|iy| (ix0..=ix1).any(|ix| plan.get_i(ix, iy).is_none_or(|c| *c != Cell::Free)))
+        };
+        let mut plan_free = vec![false; meta.len()];
+        for iy in 0..meta.height {
+            for ix in 0..meta.width {
+                let (x0, y0) = (
+                    meta.origin.x + ix as f64 * res,
+                    meta.origin.y + iy as f64 * res,
+                );
+                plan_free[iy * meta.width + ix] = !obstacle(x0, x0 + res, y0, y0 + res);
+            }
+        }
+        if !plan_free.iter().any(|&f| f) {
+            return Err(SimError::Plan {
+                plan: id.to_string(),
+                message: format!("has no free cell at resolution {res} m"),
+            });
+        }
+        let mut occupied: Vec<bool> = plan_free.iter().map(|f| !f).collect();
+        let mut segments = boundary_segments(&meta, &occupied);
+        let furniture = place_furniture(&meta, &plan_free, &mut occupied, &mut segments, cfg, seed);
+        Ok(World::assemble(
+            id.to_string(),
+            cfg,
+            meta,
+            occupied,
+            plan_free,
+            segments,
+            furniture,
+        ))
+    }
+
+    fn assemble(
+        plan_id: String,
+        cfg: &SimConfig,
+        meta: GridMeta,
+        occupied: Vec<bool>,
+        plan_free: Vec<bool>,
+        segments: Vec<Segment>,
+        furniture: Vec<Vec<[f64; 2]>>,
+    ) -> World {
+        let res = meta.resolution;
         let size = [meta.width as f64 * res, meta.height as f64 * res];
         let origin = [meta.origin.x, meta.origin.y];
         let bucket = (8.0 * res).max(0.25);
-        let mut occupied: Vec<bool> = plan_free.iter().map(|f| !f).collect();
-
-        let mut furniture = Vec::new();
-        if cfg.furniture.count > 0 {
-            let walls = SegmentIndex::new(segments.clone(), origin, size, bucket);
-            let mut rng = ChaCha8Rng::seed_from_u64(seed ^ 0x5eed_f00d);
-            let mut placed: Vec<([f64; 2], f64)> = Vec::new();
-            let f = &cfg.furniture;
-            for _ in 0..f.count {
-                for _try in 0..200 {
-                    let a = rng.random_range(f.min_size_m..=f.max_size_m) * 0.5;
-                    let b = rng.random_range(f.min_size_m..=f.max_size_m) * 0.5;
-                    let round = rng.random_bool(1.0 / 3.0);
-                    let theta = rng.random_range(0.0..std::f64::consts::TAU);
-                    let c = [
-                        origin[0] + rng.random_range(0.0..size[0]),
-                        origin[1] + rng.random_range(0.0..size[1]),
-                    ];
-                    let reach = if round { a } else { a.hypot(b) };
-                    let Some((ix, iy)) = meta.world_to_cell(c[0], c[1]) else {
-                        continue;
-                    };
-                    if !plan_free[meta.index(ix, iy)]
-                        || walls.min_distance(c, reach + f.clearance_m) < reach + f.clearance_m
-                    {
-                        continue;
-                    }
-                    if placed
-                        .iter()
-                        .any(|(p, r)| (p[0] - c[0]).hypot(p[1] - c[1]) < r + reach + f.clearance_m)
-                    {
-                        continue;
-                    }
-                    let poly: Vec<[f64; 2]> = if round {
-                        (0..16)
-                            .map(|k| {
-                                let t = k as f64 * std::f64::consts::TAU / 16.0;
-                                [c[0] + a * t.cos(), c[1] + a * t.sin()]
-                            })
-                            .collect()
-                    } else {
-                        let (s, co) = theta.sin_cos();
-                        [[-a, -b], [a, -b], [a, b], [-a, b]]
-                            .iter()
-                            .map(|p| [c[0] + co * p[0] - s * p[1], c[1] + s * p[0] + co * p[1]])
-                            .collect()
-                    };
-                    placed.push((c, reach));
-                    furniture.push(poly);
-                    break;
-                }
-            }
-            for poly in &furniture {
-                let cells: Vec<[f64; 2]> = poly
-                    .iter()
-                    .map(|v| {
-                        [
-                            (v[0] - meta.origin.x) / res - 0.5,
-                            (v[1] - meta.origin.y) / res - 0.5,
-                        ]
-                    })
-                    .collect();
-                fill_polygon(&cells, meta.width, meta.height, false, &mut occupied, true);
-                for i in 0..poly.len() {
-                    segments.push(Segment {
-                        a: poly[i],
-                        b: poly[(i + 1) % poly.len()],
-                        wall: false,
-                    });
-                }
-            }
-        }
         let index = SegmentIndex::new(segments, origin, size, bucket);
         let radius_px = (cfg.robot.radius_m * cfg.meter2pixel()).round_ties_even() as i64;
         let crash_patch = if cfg.engine == Engine::Pseudoslam {
@@ -242,8 +266,9 @@ impl World {
         } else {
             Vec::new()
         };
-        Ok(World {
-            plan_id: plan.id.clone(),
+        let n_plan_free = plan_free.iter().filter(|&&f| f).count();
+        World {
+            plan_id,
             engine: cfg.engine,
             meta,
             occupied,
@@ -253,7 +278,7 @@ impl World {
             furniture,
             crash_patch,
             radius_px,
-        })
+        }
     }
 
     pub fn plan_id(&self) -> &str {
@@ -426,6 +451,153 @@ impl World {
             tries,
         })
     }
+}
+
+/// The walls of a cell raster: every edge between an obstacle cell and a free one, as
+/// segments merged along rows and columns (a straight wall is one segment per side).
+fn boundary_segments(meta: &GridMeta, obstacle: &[bool]) -> Vec<Segment> {
+    let (w, h, r) = (meta.width as i64, meta.height as i64, meta.resolution);
+    let (ox, oy) = (meta.origin.x, meta.origin.y);
+    let obs = |x: i64, y: i64| x < 0 || y < 0 || x >= w || y >= h || obstacle[(y * w + x) as usize];
+    let mut out = Vec::new();
+    // Horizontal edges: the line y = k between rows k−1 and k; a run continues while the
+    // pattern (which side is the obstacle) stays the same.
+    for k in 0..=h {
+        let mut run: Option<(i64, bool)> = None;
+        for x in 0..=w {
+            let edge = (x < w)
+                .then(|| (obs(x, k - 1), obs(x, k)))
+                .filter(|(a, b)| a != b);
+            let side = edge.map(|(a, _)| a);
+            if let Some((x0, s0)) = run
+                && side != Some(s0)
+            {
+                out.push(Segment {
+                    a: [ox + x0 as f64 * r, oy + k as f64 * r],
+                    b: [ox + x as f64 * r, oy + k as f64 * r],
+                    wall: true,
+                });
+                run = None;
+            }
+            if run.is_none()
+                && let Some(s) = side
+            {
+                run = Some((x, s));
+            }
+        }
+    }
+    for k in 0..=w {
+        let mut run: Option<(i64, bool)> = None;
+        for y in 0..=h {
+            let edge = (y < h)
+                .then(|| (obs(k - 1, y), obs(k, y)))
+                .filter(|(a, b)| a != b);
+            let side = edge.map(|(a, _)| a);
+            if let Some((y0, s0)) = run
+                && side != Some(s0)
+            {
+                out.push(Segment {
+                    a: [ox + k as f64 * r, oy + y0 as f64 * r],
+                    b: [ox + k as f64 * r, oy + y as f64 * r],
+                    wall: true,
+                });
+                run = None;
+            }
+            if run.is_none()
+                && let Some(s) = side
+            {
+                run = Some((y, s));
+            }
+        }
+    }
+    out
+}
+
+/// Random furniture (`cfg.furniture`) inside the plan's free space, clear of the walls and of
+/// each other: filled into `occupied`, its outlines added to `segments` (not walls).
+fn place_furniture(
+    meta: &GridMeta,
+    plan_free: &[bool],
+    occupied: &mut [bool],
+    segments: &mut Vec<Segment>,
+    cfg: &SimConfig,
+    seed: u64,
+) -> Vec<Vec<[f64; 2]>> {
+    let res = meta.resolution;
+    let size = [meta.width as f64 * res, meta.height as f64 * res];
+    let origin = [meta.origin.x, meta.origin.y];
+    let bucket = (8.0 * res).max(0.25);
+    let mut furniture = Vec::new();
+    if cfg.furniture.count > 0 {
+        let walls = SegmentIndex::new(segments.clone(), origin, size, bucket);
+        let mut rng = ChaCha8Rng::seed_from_u64(seed ^ 0x5eed_f00d);
+        let mut placed: Vec<([f64; 2], f64)> = Vec::new();
+        let f = &cfg.furniture;
+        for _ in 0..f.count {
+            for _try in 0..200 {
+                let a = rng.random_range(f.min_size_m..=f.max_size_m) * 0.5;
+                let b = rng.random_range(f.min_size_m..=f.max_size_m) * 0.5;
+                let round = rng.random_bool(1.0 / 3.0);
+                let theta = rng.random_range(0.0..std::f64::consts::TAU);
+                let c = [
+                    origin[0] + rng.random_range(0.0..size[0]),
+                    origin[1] + rng.random_range(0.0..size[1]),
+                ];
+                let reach = if round { a } else { a.hypot(b) };
+                let Some((ix, iy)) = meta.world_to_cell(c[0], c[1]) else {
+                    continue;
+                };
+                if !plan_free[meta.index(ix, iy)]
+                    || walls.min_distance(c, reach + f.clearance_m) < reach + f.clearance_m
+                {
+                    continue;
+                }
+                if placed
+                    .iter()
+                    .any(|(p, r)| (p[0] - c[0]).hypot(p[1] - c[1]) < r + reach + f.clearance_m)
+                {
+                    continue;
+                }
+                let poly: Vec<[f64; 2]> = if round {
+                    (0..16)
+                        .map(|k| {
+                            let t = k as f64 * std::f64::consts::TAU / 16.0;
+                            [c[0] + a * t.cos(), c[1] + a * t.sin()]
+                        })
+                        .collect()
+                } else {
+                    let (s, co) = theta.sin_cos();
+                    [[-a, -b], [a, -b], [a, b], [-a, b]]
+                        .iter()
+                        .map(|p| [c[0] + co * p[0] - s * p[1], c[1] + s * p[0] + co * p[1]])
+                        .collect()
+                };
+                placed.push((c, reach));
+                furniture.push(poly);
+                break;
+            }
+        }
+        for poly in &furniture {
+            let cells: Vec<[f64; 2]> = poly
+                .iter()
+                .map(|v| {
+                    [
+                        (v[0] - meta.origin.x) / res - 0.5,
+                        (v[1] - meta.origin.y) / res - 0.5,
+                    ]
+                })
+                .collect();
+            fill_polygon(&cells, meta.width, meta.height, false, occupied, true);
+            for i in 0..poly.len() {
+                segments.push(Segment {
+                    a: poly[i],
+                    b: poly[(i + 1) % poly.len()],
+                    wall: false,
+                });
+            }
+        }
+    }
+    furniture
 }
 
 fn check_size(plan: &Plan, cfg: &SimConfig, w: f64, h: f64) -> Result<(), SimError> {

@@ -24,6 +24,9 @@ pub enum What {
     Cleaning,
     /// 2-D mapper on every corrected Radish log from seeded noisy odometry (--input: the log folder; default ../shared/data/real/carmen/radish).
     Slam,
+    /// Realism: SSIM of simulated maps of the drawn Intel and lab_a plans against the real maps
+    /// (ours vs PseudoSLAM's presets, --seeds runs each); table and pictures written to --out.
+    Realism,
 }
 
 #[derive(clap::Args)]
@@ -84,6 +87,10 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             seeds: args.seeds,
             only: args.only.as_deref(),
             images: args.images.as_deref(),
+        }),
+        What::Realism => super::bench_realism::run(&super::bench_realism::Options {
+            runs: args.seeds as usize,
+            out: &args.out,
         }),
     }
 }

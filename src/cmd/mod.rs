@@ -1,6 +1,7 @@
 //! One module per subcommand: each has `Args` (clap) and `run(args) -> anyhow::Result<()>`.
 pub mod bench;
 pub mod bench_cleaning;
+pub mod bench_realism;
 pub mod bench_sim;
 pub mod bench_slam;
 pub mod clean;

@@ -17,6 +17,7 @@
 //! [`scorecard`] holds the floor-plan scorecard (wall F1 at 1 and 2 cells, false walls, leak,
 //! free recall in the input's hull) that `ganslam eval` reports per SLAM error.
 pub mod scorecard;
+pub mod ssim;
 
 pub use scorecard::{Scorecard, WallF1};
 
