@@ -49,11 +49,18 @@ fn demo_runs_every_stage_and_writes_the_report() {
     let log = std::fs::read_to_string(out.path().join("train/losses.jsonl")).unwrap();
     let paired: Vec<f64> = log
         .lines()
-        .map(|l| serde_json::from_str::<serde_json::Value>(l).unwrap()["paired"].as_f64().unwrap())
+        .map(|l| {
+            serde_json::from_str::<serde_json::Value>(l).unwrap()["paired"]
+                .as_f64()
+                .unwrap()
+        })
         .collect();
     assert_eq!(paired.len(), 30, "one line per 10 iterations");
     let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len() as f64;
-    assert!(mean(&paired[20..26]) < mean(&paired[..6]), "paired loss {paired:?}");
+    assert!(
+        mean(&paired[20..26]) < mean(&paired[..6]),
+        "paired loss {paired:?}"
+    );
     assert!(report.contains("× real time"), "{report}");
     // The exploration table scores all three policies on every bundled plan.
     let explore: serde_json::Value =
