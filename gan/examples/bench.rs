@@ -38,6 +38,7 @@ fn random_data(size: usize, n: usize, seed: u64) -> Dataset {
         data: (0..size * size)
             .map(|_| r.random_range(-1.0..1.0))
             .collect(),
+        time: None,
     };
     Dataset {
         root: PathBuf::new(),
