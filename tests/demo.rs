@@ -45,7 +45,8 @@ fn demo_runs_every_stage_and_writes_the_report() {
     }
     assert!(pictures >= 10, "{pictures} pictures in\n{report}");
     assert!(report.contains("fd_random_inception"), "{report}");
-    // The short training run logged its 300 iterations, and the warm-up's paired loss fell.
+    // The short training run (300 iterations, or fewer when the schedule of 8 epochs of the
+    // demo's few pairs ends first) logged its losses, and the warm-up's paired loss fell.
     let log = std::fs::read_to_string(out.path().join("train/losses.jsonl")).unwrap();
     let paired: Vec<f64> = log
         .lines()

@@ -36,7 +36,7 @@ pub struct Args {
     #[arg(long, default_value = "models/cpu-small/generator.bpk")]
     model: PathBuf,
     /// Training recipe of the demo's short `train` stage (the shipped model's preset).
-    #[arg(long, default_value = "configs/gan/cpu-time.json")]
+    #[arg(long, default_value = "configs/gan/cpu-small.json")]
     recipe: PathBuf,
     /// Shipped learned exploration policy.
     #[arg(long, default_value = "models/ppo-small/policy.bpk")]
