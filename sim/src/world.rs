@@ -460,53 +460,47 @@ fn boundary_segments(meta: &GridMeta, obstacle: &[bool]) -> Vec<Segment> {
     let (ox, oy) = (meta.origin.x, meta.origin.y);
     let obs = |x: i64, y: i64| x < 0 || y < 0 || x >= w || y >= h || obstacle[(y * w + x) as usize];
     let mut out = Vec::new();
-    // Horizontal edges: the line y = k between rows k−1 and k; a run continues while the
-    // pattern (which side is the obstacle) stays the same.
-    for k in 0..=h {
-        let mut run: Option<(i64, bool)> = None;
-        for x in 0..=w {
-            let edge = (x < w)
-                .then(|| (obs(x, k - 1), obs(x, k)))
-                .filter(|(a, b)| a != b);
-            let side = edge.map(|(a, _)| a);
-            if let Some((x0, s0)) = run
-                && side != Some(s0)
-            {
-                out.push(Segment {
-                    a: [ox + x0 as f64 * r, oy + k as f64 * r],
-                    b: [ox + x as f64 * r, oy + k as f64 * r],
-                    wall: true,
-                });
-                run = None;
-            }
-            if run.is_none()
-                && let Some(s) = side
-            {
-                run = Some((x, s));
-            }
+    // Horizontal edges lie on the lines y = k between rows k−1 and k, vertical ones on x = k.
+    let at = |horizontal: bool, k: i64, i: i64| {
+        if horizontal {
+            [ox + i as f64 * r, oy + k as f64 * r]
+        } else {
+            [ox + k as f64 * r, oy + i as f64 * r]
         }
-    }
-    for k in 0..=w {
-        let mut run: Option<(i64, bool)> = None;
-        for y in 0..=h {
-            let edge = (y < h)
-                .then(|| (obs(k - 1, y), obs(k, y)))
-                .filter(|(a, b)| a != b);
-            let side = edge.map(|(a, _)| a);
-            if let Some((y0, s0)) = run
-                && side != Some(s0)
-            {
-                out.push(Segment {
-                    a: [ox + k as f64 * r, oy + y0 as f64 * r],
-                    b: [ox + k as f64 * r, oy + y as f64 * r],
-                    wall: true,
-                });
-                run = None;
-            }
-            if run.is_none()
-                && let Some(s) = side
-            {
-                run = Some((y, s));
+    };
+    for (horizontal, lines, len) in [(true, h, w), (false, w, h)] {
+        for k in 0..=lines {
+            // The side the obstacle is on, where cells `i` on either side of line `k` differ.
+            let side = |i: i64| -> Option<bool> {
+                if i >= len {
+                    return None;
+                }
+                let (a, b) = if horizontal {
+                    (obs(i, k - 1), obs(i, k))
+                } else {
+                    (obs(k - 1, i), obs(k, i))
+                };
+                (a != b).then_some(a)
+            };
+            // A run continues while the side stays the same.
+            let mut run: Option<(i64, bool)> = None;
+            for i in 0..=len {
+                let s = side(i);
+                if let Some((i0, s0)) = run
+                    && s != Some(s0)
+                {
+                    out.push(Segment {
+                        a: at(horizontal, k, i0),
+                        b: at(horizontal, k, i),
+                        wall: true,
+                    });
+                    run = None;
+                }
+                if run.is_none()
+                    && let Some(s) = s
+                {
+                    run = Some((i, s));
+                }
             }
         }
     }
