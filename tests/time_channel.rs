@@ -105,14 +105,13 @@ fn mapped_survey_has_the_simulators_time_channel() {
     );
     let map = ogm::io::load_map(out.join("map.yaml")).unwrap();
     let mapped =
-        ogm::io::load_time_png(&out.join("map.time.png"), &map.to_trinary().meta().clone())
-            .unwrap();
+        ogm::io::load_time_png(&out.join("map.time.png"), map.to_trinary().meta()).unwrap();
 
     // Cell by cell, through world coordinates (the two grids have their own origins).
     let simulated = builder.first_seen();
     let sm = *simulated.meta();
-    let (mut common, mut close, mut sim_seen) = (0usize, 0usize, 0usize);
-    sim_seen += simulated.data().iter().filter(|t| !t.is_nan()).count();
+    let (mut common, mut close) = (0usize, 0usize);
+    let sim_seen = simulated.data().iter().filter(|t| !t.is_nan()).count();
     let mm = *mapped.meta();
     let mut exact = 0usize;
     for iy in 0..mm.height {

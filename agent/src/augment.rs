@@ -167,6 +167,19 @@ pub fn rotate_with<T: Copy>(src: &Grid<T>, angle: f64, fill: T) -> Grid<T> {
     Grid::from_vec(meta, data).unwrap_or_else(|| Grid::new(meta, fill))
 }
 
+/// The source cell (along one axis) an output cell `o` of `size` samples when a window of
+/// `side <= size` cells is enlarged (nearest neighbour).
+fn nearest(o: usize, side: usize, size: usize) -> i64 {
+    ((o as f64 + 0.5) * side as f64 / size as f64) as i64
+}
+
+/// The source cells `lo..hi` (along one axis) an output cell `o` covers when a window of
+/// `side > size` cells is shrunk to `size`.
+fn source_box(o: usize, side: usize, size: usize) -> (usize, usize) {
+    let lo = o * side / size;
+    (lo, ((o + 1) * side / size).max(lo + 1))
+}
+
 /// Square window of side `side` whose lower-left cell is `(x0, y0)` (may lie partly outside;
 /// those cells are Unknown), resized to `size × size`.
 pub fn crop_resize(src: &TrinaryGrid, x0: i64, y0: i64, side: usize, size: usize) -> TrinaryGrid {
@@ -176,14 +189,10 @@ pub fn crop_resize(src: &TrinaryGrid, x0: i64, y0: i64, side: usize, size: usize
     for oy in 0..size {
         for ox in 0..size {
             let cell = if side <= size {
-                let sx = ((ox as f64 + 0.5) * side as f64 / size as f64) as i64;
-                let sy = ((oy as f64 + 0.5) * side as f64 / size as f64) as i64;
-                at(x0 + sx, y0 + sy)
+                at(x0 + nearest(ox, side, size), y0 + nearest(oy, side, size))
             } else {
-                let bx0 = ox * side / size;
-                let bx1 = ((ox + 1) * side / size).max(bx0 + 1);
-                let by0 = oy * side / size;
-                let by1 = ((oy + 1) * side / size).max(by0 + 1);
+                let (bx0, bx1) = source_box(ox, side, size);
+                let (by0, by1) = source_box(oy, side, size);
                 let (mut free, mut unknown, mut occ) = (0usize, 0usize, false);
                 'box_: for by in by0..by1 {
                     for bx in bx0..bx1 {
@@ -273,13 +282,10 @@ pub fn apply_values(src: &ProbGrid, draw: &AugmentDraw, size: usize, native: boo
     for oy in 0..size {
         for ox in 0..size {
             let v = if side <= size {
-                let sx = ((ox as f64 + 0.5) * side as f64 / size as f64) as i64;
-                let sy = ((oy as f64 + 0.5) * side as f64 / size as f64) as i64;
-                at(x0 + sx, y0 + sy)
+                at(x0 + nearest(ox, side, size), y0 + nearest(oy, side, size))
             } else {
-                let (bx0, by0) = (ox * side / size, oy * side / size);
-                let bx1 = ((ox + 1) * side / size).max(bx0 + 1);
-                let by1 = ((oy + 1) * side / size).max(by0 + 1);
+                let (bx0, bx1) = source_box(ox, side, size);
+                let (by0, by1) = source_box(oy, side, size);
                 (by0..by1)
                     .flat_map(|by| (bx0..bx1).map(move |bx| (bx, by)))
                     .map(|(bx, by)| at(x0 + bx as i64, y0 + by as i64))

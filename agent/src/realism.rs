@@ -7,7 +7,7 @@
 //! plan's raster world ([`sim::World::from_raster`]) with a frontier agent under a simulator
 //! preset, and its erroneous map is drawn on the plan's pixels and then on the real map's grid
 //! through the same similarity, where [`ogm::metrics::ssim::ssim`] compares the two.
-use ogm::align::{Similarity, warp_plan};
+use ogm::align::{Similarity, warp_cells, warp_plan};
 use ogm::metrics::ssim::ssim_known;
 use ogm::{Cell, GridMeta, Pose2, TrinaryGrid};
 use serde::Serialize;
@@ -46,7 +46,8 @@ impl RegisteredPlan<'_> {
             .unwrap_or_else(|| TrinaryGrid::new(meta, Cell::Unknown))
     }
 
-    /// A map made in the metric plan's frame, drawn on the real map's grid.
+    /// A map made in the metric plan's frame, drawn on the real map's grid as it is (by
+    /// [`warp_cells`], not thickened by [`warp_plan`]'s wall pass).
     pub fn on_map(&self, observed: &TrinaryGrid) -> TrinaryGrid {
         let plan = self.metric_plan();
         let pm = *plan.meta();
@@ -98,21 +99,6 @@ impl RegisteredPlan<'_> {
             })
             .collect()
     }
-}
-
-/// [`warp_plan`] without its wall pass: each map cell takes the plan cell it falls on (a
-/// simulated map is compared as it is, not thickened).
-fn warp_cells(plan: &TrinaryGrid, map_meta: &GridMeta, t: &Similarity) -> TrinaryGrid {
-    let mut out = TrinaryGrid::new(*map_meta, Cell::Unknown);
-    for y in 0..map_meta.height {
-        for x in 0..map_meta.width {
-            let (px, py) = t.apply_inverse((x as f64, y as f64));
-            if let Some(&c) = plan.get_i(px.round() as i64, py.round() as i64) {
-                out.set(x, y, c);
-            }
-        }
-    }
-    out
 }
 
 /// The reference SSIM of the registered plan itself against the map (what a perfect,

@@ -37,30 +37,12 @@ fn smooth(v: &[f32], k: usize) -> Vec<f32> {
 }
 
 fn line(px: &mut [u8], a: (i64, i64), b: (i64, i64), c: Rgb, h: usize) {
-    let (dx, dy) = ((b.0 - a.0).abs(), -(b.1 - a.1).abs());
-    let (sx, sy) = (
-        if a.0 < b.0 { 1 } else { -1 },
-        if a.1 < b.1 { 1 } else { -1 },
-    );
-    let (mut x, mut y, mut err) = (a.0, a.1, dx + dy);
-    loop {
+    ogm::line_cells(a, b, |x, y| {
         if x >= 0 && y >= 0 && (x as usize) < W && (y as usize) < h {
             let i = 3 * (y as usize * W + x as usize);
             px[i..i + 3].copy_from_slice(&c);
         }
-        if (x, y) == b {
-            break;
-        }
-        let e2 = 2 * err;
-        if e2 >= dy {
-            err += dy;
-            x += sx;
-        }
-        if e2 <= dx {
-            err += dx;
-            y += sy;
-        }
-    }
+    });
 }
 
 /// The PNG of `losses` (in iteration order). Panels are stacked top to bottom in the order

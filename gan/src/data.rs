@@ -172,15 +172,9 @@ pub fn resize(src: &[f32], sw: usize, sh: usize, dw: usize, dh: usize) -> Vec<f3
 
 /// The time channel of `dir/name` (`<dir>_time/<name>`), resized to `size`, if there is one.
 fn load_time(dir: &Path, name: &str, size: usize) -> Result<Option<Vec<f32>>, GanError> {
-    let Some(folder) = dir.file_name() else {
+    let Some(path) = ogm::io::time_in_dataset(&dir.join(name)).filter(|p| p.is_file()) else {
         return Ok(None);
     };
-    let mut sibling = folder.to_os_string();
-    sibling.push(ogm::io::TIME_DIR_SUFFIX);
-    let path = dir.with_file_name(sibling).join(name);
-    if !path.is_file() {
-        return Ok(None);
-    }
     let bytes = std::fs::read(&path).map_err(|e| GanError::io(&path, e))?;
     let (w, h, t) = ogm::io::decode_time_png(&path, &bytes).map_err(|e| GanError::Image {
         path: path.display().to_string(),

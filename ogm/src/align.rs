@@ -208,10 +208,9 @@ pub fn align(
     })
 }
 
-/// The plan drawn on the map's grid: each map cell takes the class of the plan cell it falls
-/// in (Unknown outside the plan), and every plan wall cell marks the map cell it lands in, so
-/// walls survive a plan drawn at a finer scale.
-pub fn warp_plan(plan: &TrinaryGrid, map_meta: &GridMeta, t: &Similarity) -> TrinaryGrid {
+/// Draw a grid on `map_meta`'s cells through `t` (map cells from grid cells): each map cell takes
+/// the grid cell it falls on (nearest), unknown outside. [`warp_plan`] adds the plan's walls.
+pub fn warp_cells(plan: &TrinaryGrid, map_meta: &GridMeta, t: &Similarity) -> TrinaryGrid {
     let mut out = Grid::new(*map_meta, Cell::Unknown);
     let (w, h) = (map_meta.width, map_meta.height);
     let inv = t.affine().inverse();
@@ -225,6 +224,15 @@ pub fn warp_plan(plan: &TrinaryGrid, map_meta: &GridMeta, t: &Similarity) -> Tri
             out.data_mut()[y * w + x] = c;
         }
     }
+    out
+}
+
+/// The plan drawn on the map's grid: each map cell takes the class of the plan cell it falls
+/// in (Unknown outside the plan), and every plan wall cell marks the map cell it lands in, so
+/// walls survive a plan drawn at a finer scale.
+pub fn warp_plan(plan: &TrinaryGrid, map_meta: &GridMeta, t: &Similarity) -> TrinaryGrid {
+    let mut out = warp_cells(plan, map_meta, t);
+    let (w, h) = (map_meta.width, map_meta.height);
     for (x, y) in walls(plan) {
         let (mx, my) = t.apply((x, y));
         let (ix, iy) = (mx.round() as i64, my.round() as i64);

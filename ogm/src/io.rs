@@ -14,8 +14,8 @@ mod seal;
 mod yaml;
 
 pub use channels::{
-    TIME_DIR_SUFFIX, decode_time_png, encode_time_png, load_time_png, pixel_to_time, time_path_for,
-    time_to_pixel,
+    TIME_DIR_SUFFIX, decode_time_png, encode_time_png, load_time_png, pixel_to_time,
+    time_in_dataset, time_path_for, time_to_pixel,
 };
 pub use error::MapIoError;
 pub use map::{

@@ -23,5 +23,5 @@ pub mod shared_data;
 
 pub use cell::{Cell, Thresholds};
 pub use grid::{Grid, GridMeta, MAX_CELLS, Pose2, ProbGrid, TrinaryGrid, check_cells, wrap_angle};
-pub use logodds::{LogOddsGrid, LogOddsParams, logit, sigmoid};
-pub use raycast::{RayCells, ray_cells};
+pub use logodds::{LogOddsGrid, LogOddsParams, logit, scan_fraction, sigmoid};
+pub use raycast::{RayCells, line_cells, ray_cells};

@@ -4,6 +4,13 @@ pub fn logit(p: f64) -> f64 {
     (p / (1.0 - p)).ln()
 }
 
+/// The time channel's value of a cell first observed in scan `first` (0-based) of a run of
+/// `n_scans`: 0 for the first scan, 1 for the last ([`LogOddsGrid::first_seen`] and the
+/// simulator's map builder share it, so both make the same channel).
+pub fn scan_fraction(first: u32, n_scans: u32) -> f32 {
+    first as f32 / n_scans.saturating_sub(1).max(1) as f32
+}
+
 pub fn sigmoid(l: f64) -> f64 {
     1.0 / (1.0 + (-l).exp())
 }
@@ -115,7 +122,6 @@ impl LogOddsGrid {
     /// as a fraction of the scans inserted (0 = the first, 1 = the last), NaN where never.
     /// Scans must be inserted in the order they were recorded.
     pub fn first_seen(&self) -> ProbGrid {
-        let span = self.n_scans.saturating_sub(1).max(1) as f32;
         let mut t = Grid::new(*self.meta(), f32::NAN);
         for ((v, &f), &o) in t
             .data_mut()
@@ -124,7 +130,7 @@ impl LogOddsGrid {
             .zip(self.observed.data())
         {
             if o {
-                *v = f as f32 / span;
+                *v = scan_fraction(f, self.n_scans);
             }
         }
         t

@@ -109,3 +109,27 @@ mod tests {
         assert_eq!(ray_cells(1.2, 1.3, 1.7, 1.9).count(), 1);
     }
 }
+
+/// Bresenham's line between integer cells `a` and `b`, both included, each cell visited once in
+/// order (for drawing; for ray updates use [`ray_cells`], which misses no touched cell).
+pub fn line_cells(a: (i64, i64), b: (i64, i64), mut visit: impl FnMut(i64, i64)) {
+    let (mut x, mut y) = a;
+    let (dx, dy) = ((b.0 - x).abs(), -(b.1 - y).abs());
+    let (sx, sy) = (if x < b.0 { 1 } else { -1 }, if y < b.1 { 1 } else { -1 });
+    let mut err = dx + dy;
+    loop {
+        visit(x, y);
+        if (x, y) == b {
+            break;
+        }
+        let e2 = 2 * err;
+        if e2 >= dy {
+            err += dy;
+            x += sx;
+        }
+        if e2 <= dx {
+            err += dx;
+            y += sy;
+        }
+    }
+}

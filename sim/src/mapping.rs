@@ -238,12 +238,17 @@ impl MapBuilder {
     /// (0 = the first scan, 1 = the last), NaN where never observed. The same convention as
     /// `slam`'s mapper, so a model sees the same channel from either.
     pub fn first_seen(&self) -> ogm::ProbGrid {
-        let span = self.n_scans.saturating_sub(1).max(1) as f32;
         let data = self
             .first_scan
             .iter()
             .zip(&self.observed)
-            .map(|(&t, &o)| if o { t as f32 / span } else { f32::NAN })
+            .map(|(&t, &o)| {
+                if o {
+                    ogm::scan_fraction(t, self.n_scans)
+                } else {
+                    f32::NAN
+                }
+            })
             .collect();
         ogm::ProbGrid::from_vec(self.meta, data)
             .unwrap_or_else(|| ogm::ProbGrid::new(self.meta, f32::NAN))

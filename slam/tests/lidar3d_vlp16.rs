@@ -244,7 +244,7 @@ fn folder_pipeline_writes_a_map_through_the_2d_mapper() {
     let err = (last.translation.vector - truth[clouds.len() - 1].translation.vector).norm();
     assert!(err < 0.1, "end-point error {err}");
     let out = tempfile::tempdir().unwrap();
-    let grid = write_outputs(&run, &mcfg, dir.path(), out.path()).unwrap();
+    let (grid, _) = write_outputs(&run, &mcfg, dir.path(), out.path()).unwrap();
     for f in [
         "map.yaml",
         "map.pgm",

@@ -7,7 +7,6 @@ use agent::realism::{RegisteredPlan, plan_ssim};
 use agent::{AgentSpec, FrontierParams};
 use anyhow::Context;
 use ogm::align::{AlignOptions, align};
-use ogm::io::MapParams;
 use ogm::{Thresholds, TrinaryGrid};
 
 use crate::progress;
@@ -63,14 +62,6 @@ pub struct Options<'a> {
     pub out: &'a Path,
 }
 
-fn load(path: &Path, thresholds: Thresholds) -> anyhow::Result<TrinaryGrid> {
-    let params = MapParams {
-        thresholds,
-        ..MapParams::new(0.05)
-    };
-    Ok(super::clean::load_any_map(path, &params)?.to_trinary())
-}
-
 pub fn run(o: &Options) -> anyhow::Result<()> {
     let mut table = String::from(
         "| building | preset | runs | SSIM (mean) | min | max | coverage |\n|---|---|---:|---:|---:|---:|---:|\n",
@@ -84,8 +75,8 @@ pub fn run(o: &Options) -> anyhow::Result<()> {
         ) else {
             continue;
         };
-        let map = load(&map_path, pair.map_thresholds)?;
-        let plan = load(&plan_path, Thresholds::default())?;
+        let map = super::eval_real::load(&map_path, pair.map_thresholds)?;
+        let plan = super::eval_real::load(&plan_path, Thresholds::default())?;
         let t0 = std::time::Instant::now();
         let a = align(&map, &plan, &AlignOptions::default()).with_context(|| {
             format!(

@@ -58,7 +58,8 @@ fn parse_thresholds(s: &str) -> Result<Thresholds, String> {
     }
 }
 
-fn load(path: &Path, thresholds: Thresholds) -> anyhow::Result<TrinaryGrid> {
+/// A map or plan as a trinary grid, a bare image classified with `thresholds` at 0.05 m.
+pub fn load(path: &Path, thresholds: Thresholds) -> anyhow::Result<TrinaryGrid> {
     let params = MapParams {
         thresholds,
         ..MapParams::new(0.05)

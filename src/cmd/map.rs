@@ -422,7 +422,7 @@ fn map_clouds(args: &Args) -> anyhow::Result<()> {
         pb.set_position(i as u64);
     })?;
     pb.finish_and_clear();
-    let grid = pipeline::write_outputs(&run, &cfg, &args.log, &args.out)?;
+    let (grid, time) = pipeline::write_outputs(&run, &cfg, &args.log, &args.out)?;
     let n = run.stats.len().max(1) as f64;
     eprintln!(
         "mapped {} clouds ({:.0} → {:.0} points after crop and voxel grid on average), {} keyframes, {:.1} ms/scan odometry, {:.2} s total; map {}×{}",
@@ -441,7 +441,6 @@ fn map_clouds(args: &Args) -> anyhow::Result<()> {
     );
     let clean = match &args.model {
         Some(model) => {
-            let time = run.mapper.render().first_seen();
             BackgroundCleaner::spawn(model, &args.out).finish((grid.clone(), Some(time)))?
         }
         None => None,

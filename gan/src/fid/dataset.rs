@@ -33,12 +33,8 @@ pub struct Sample {
 }
 
 /// `DIR_time/NAME` beside `DIR/NAME`, if that file exists.
-pub fn time_sibling(input: &std::path::Path) -> Option<PathBuf> {
-    let dir = input.parent()?;
-    let mut sib = dir.file_name()?.to_os_string();
-    sib.push(ogm::io::TIME_DIR_SUFFIX);
-    let p = dir.with_file_name(sib).join(input.file_name()?);
-    p.is_file().then_some(p)
+fn time_sibling(input: &std::path::Path) -> Option<PathBuf> {
+    ogm::io::time_in_dataset(input).filter(|p| p.is_file())
 }
 
 /// The paper's five SLAM error types (plus PseudoSLAM's own noise) present in one manifest

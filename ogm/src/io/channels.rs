@@ -21,6 +21,15 @@ use crate::{Grid, GridMeta, ProbGrid, check_cells};
 /// Suffix of a dataset folder's time-channel sibling (`testA` → `testA_time`).
 pub const TIME_DIR_SUFFIX: &str = "_time";
 
+/// The time channel of a dataset image: `DATA/testA/x.png` → `DATA/testA_time/x.png`
+/// (`None` for a path without a folder or file name).
+pub fn time_in_dataset(image: &Path) -> Option<PathBuf> {
+    let dir = image.parent()?;
+    let mut sibling = dir.file_name()?.to_os_string();
+    sibling.push(TIME_DIR_SUFFIX);
+    Some(dir.with_file_name(sibling).join(image.file_name()?))
+}
+
 /// The time channel beside a map file: `maps/m.pgm` → `maps/m.time.png`.
 pub fn time_path_for(map_image: &Path) -> PathBuf {
     map_image.with_extension("time.png")

@@ -144,26 +144,9 @@ impl Canvas {
         ) else {
             return;
         };
-        let (mut x0, mut y0) = (a.0.floor() as i64, a.1.floor() as i64);
+        let (x0, y0) = (a.0.floor() as i64, a.1.floor() as i64);
         let (x1, y1) = (b.0.floor() as i64, b.1.floor() as i64);
-        let (dx, dy) = ((x1 - x0).abs(), -(y1 - y0).abs());
-        let (sx, sy) = (if x0 < x1 { 1 } else { -1 }, if y0 < y1 { 1 } else { -1 });
-        let mut err = dx + dy;
-        loop {
-            self.put(x0, y0, c);
-            if x0 == x1 && y0 == y1 {
-                break;
-            }
-            let e2 = 2 * err;
-            if e2 >= dy {
-                err += dy;
-                x0 += sx;
-            }
-            if e2 <= dx {
-                err += dx;
-                y0 += sy;
-            }
-        }
+        crate::line_cells((x0, y0), (x1, y1), |x, y| self.put(x, y, c));
     }
 }
 

@@ -5,8 +5,8 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use nalgebra::Isometry3;
-use ogm::TrinaryGrid;
 use ogm::io::{Overlay, SaveOptions, save_map, write_atomic, write_png_preview};
+use ogm::{ProbGrid, TrinaryGrid};
 use serde::{Deserialize, Serialize};
 
 use super::config::Lidar3dConfig;
@@ -177,13 +177,14 @@ pub fn tum_3d(frames: &[Frame], poses: &[Isometry3<f64>]) -> String {
 }
 
 /// Writes `map.yaml/.pgm`, `map.png` (trajectory overlay), `trajectory.csv/.tum` (2-D, after
-/// the back end), `odometry3d.tum` (DLO) and `report.json`; returns the trinary map.
+/// the back end), `odometry3d.tum` (DLO), `report.json` and `map.time.png`; returns the trinary map and its
+/// time channel.
 pub fn write_outputs(
     run: &CloudRun,
     cfg: &CloudMapConfig,
     dir: &Path,
     out: &Path,
-) -> Result<TrinaryGrid, PipelineError> {
+) -> Result<(TrinaryGrid, ProbGrid), PipelineError> {
     let oerr = |path: &Path, e: &dyn std::fmt::Display| PipelineError::Output {
         path: path.to_path_buf(),
         msg: e.to_string(),
@@ -195,7 +196,8 @@ pub fn write_outputs(
     let p = out.join("map.yaml");
     save_map(&p, &grid, &SaveOptions::default()).map_err(|e| oerr(&p, &e))?;
     let p = ogm::io::time_path_for(&p);
-    ogm::io::encode_time_png(&p, &lo.first_seen())
+    let time = lo.first_seen();
+    ogm::io::encode_time_png(&p, &time)
         .map_err(|e| oerr(&p, &e))
         .and_then(|b| ogm::io::write_atomic(&p, &b).map_err(|e| oerr(&p, &e)))?;
     let path: Vec<(f64, f64)> = traj.poses.iter().map(|p| (p.x, p.y)).collect();
@@ -233,5 +235,5 @@ pub fn write_outputs(
     let p = out.join("report.json");
     let text = serde_json::to_string_pretty(&report).map_err(|e| oerr(&p, &e))?;
     write_atomic(&p, text.as_bytes()).map_err(|e| oerr(&p, &e))?;
-    Ok(grid)
+    Ok((grid, time))
 }
