@@ -331,6 +331,9 @@ pub struct SampleRecord {
     /// Furniture boxes placed in the plan's world (clutter); absent in older manifests.
     #[serde(default)]
     pub furniture: usize,
+    /// Chairs, tables and shelves placed in the plan's world; absent when none.
+    #[serde(default, skip_serializing_if = "sim::ClutterCounts::is_empty")]
+    pub clutter: sim::ClutterCounts,
     /// Augmentation of the erroneous map (and of pairedB).
     pub augment_a: AugmentDraw,
     /// Independent augmentation of the unpaired clean map in `*B/`.
@@ -464,6 +467,7 @@ pub fn make_sample(
         coverage: ep.coverage,
         errors: ep.errors,
         furniture: world.furniture().len(),
+        clutter: world.clutter(),
         augment_a: draw_a,
         augment_b: draw_b,
         map: MapInfo {

@@ -257,3 +257,59 @@ fn split_all_follows_the_official_lists_and_bad_configs_name_the_key() {
     }
     assert!(n >= 5, "{n} presets");
 }
+
+#[test]
+fn real_look_models_are_seeded_and_recorded_in_the_manifest() {
+    let text = std::fs::read_to_string(common::repo().join("configs/sim/gan-slam-real-local.json"))
+        .unwrap();
+    let sim: serde_json::Value = serde_json::from_str(&text).unwrap();
+    let cfg = serde_json::json!({
+        "seed": 7,
+        "sim": sim,
+        "augment": { "rotate": false, "crop_min": 1.0, "crop_max": 1.0, "size": 64 },
+        "agents": [
+            { "policy": "frontier", "steps": 30, "severity": 1.0 },
+            { "policy": "frontier", "steps": 30, "severity": 1.0 },
+            { "policy": "frontier", "steps": 30, "severity": 1.0 },
+            { "policy": "frontier", "steps": 30, "severity": 1.0 }
+        ]
+    });
+    let cfg = GenerateConfig::from_json(&cfg.to_string(), Path::new("real.json")).unwrap();
+    let tmp = tempfile::tempdir().unwrap();
+    let manifest = |name: &str| {
+        let opts = RunOptions {
+            out: tmp.path().join(name),
+            workers: Some(2),
+        };
+        generate(&cfg, &plans(), Vec::new(), &opts, &|_| {}).unwrap();
+        std::fs::read_to_string(tmp.path().join(name).join("manifest.jsonl")).unwrap()
+    };
+    let text = manifest("a");
+    assert_eq!(text, manifest("b"), "same seed, same manifest");
+    let records: Vec<SampleRecord> = text
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    assert_eq!(records.len(), 12);
+    for r in &records {
+        let c = r.clutter;
+        assert!(
+            c.chairs + c.tables + c.shelves > 0,
+            "{}: no clutter recorded",
+            r.name
+        );
+        assert!(
+            r.errors.open_doors <= 3 && r.errors.people <= 3,
+            "{}",
+            r.name
+        );
+    }
+    // The counts are drawn per episode and written only when drawn.
+    assert!(records.iter().any(|r| r.errors.people > 0));
+    assert!(records.iter().any(|r| r.errors.open_doors > 0));
+    for (line, r) in text.lines().zip(&records) {
+        assert_eq!(line.contains("\"people\":"), r.errors.people > 0);
+        assert_eq!(line.contains("\"open_doors\":"), r.errors.open_doors > 0);
+        assert!(line.contains("\"clutter\":{\"chairs\":"), "{line}");
+    }
+}

@@ -10,6 +10,8 @@ use std::path::Path;
 use rand::Rng;
 use serde::{Deserialize, Serialize};
 
+use crate::clutter::ClutterConfig;
+
 use crate::SimError;
 
 /// How the world is rasterized, sensed and collided with.
@@ -70,6 +72,9 @@ impl Param {
             Param::Range([a, b]) if a == b => a,
             Param::Range([a, b]) => rng.random_range(a..=b),
         }
+    }
+    pub fn is_zero(&self) -> bool {
+        self.lo() == 0.0 && self.hi() == 0.0
     }
     fn check(&self, key: &str, min: f64, max: f64) -> Result<(), SimError> {
         let (a, b) = (self.lo(), self.hi());
@@ -205,6 +210,9 @@ pub struct FurnitureConfig {
     /// Minimum gap between an obstacle and any wall or other obstacle.
     #[serde(default)]
     pub clearance_m: f64,
+    /// Chairs, tables and shelves as a 2-D laser sees them ([`crate::clutter`]).
+    #[serde(default, skip_serializing_if = "ClutterConfig::is_off")]
+    pub clutter: ClutterConfig,
 }
 
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
@@ -218,8 +226,49 @@ pub struct ErrorConfig {
     pub heading: HeadingConfig,
     #[serde(default)]
     pub glass: GlassConfig,
+    /// People walking through the survey (accidental observations that move).
+    #[serde(default, skip_serializing_if = "PeopleConfig::is_off")]
+    pub people: PeopleConfig,
     #[serde(default)]
     pub pseudoslam: PseudoslamErrorConfig,
+}
+
+/// People walking back and forth on straight free lines ([`crate::people`]).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PeopleConfig {
+    #[serde(default)]
+    pub severity: f64,
+    /// Walkers per episode (severity × draw, rounded).
+    #[serde(default)]
+    pub count: Param,
+    /// Walking speed (m/s); one robot action takes [`crate::people::ACTION_S`] seconds.
+    #[serde(default)]
+    pub speed_mps: Param,
+    /// Radius of a walker's legs and body as the laser sees it (m).
+    #[serde(default = "d_person_radius")]
+    pub radius_m: f64,
+}
+
+impl PeopleConfig {
+    pub fn is_off(&self) -> bool {
+        self.severity == 0.0 && self.count == Param::default()
+    }
+}
+
+impl Default for PeopleConfig {
+    fn default() -> Self {
+        PeopleConfig {
+            severity: 0.0,
+            count: Param::default(),
+            speed_mps: Param::default(),
+            radius_m: d_person_radius(),
+        }
+    }
+}
+
+fn d_person_radius() -> f64 {
+    0.2
 }
 
 /// Range-finder noise (exact engine).
@@ -277,7 +326,7 @@ pub struct HeadingConfig {
 }
 
 /// Glass walls: beams pass through some wall segments (exact engine).
-#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct GlassConfig {
     #[serde(default)]
@@ -292,6 +341,34 @@ pub struct GlassConfig {
     pub pass_prob: Param,
     #[serde(default = "d_glass_inc")]
     pub max_incidence_deg: f64,
+    /// Open doors per episode (severity × draw, rounded): openings of `door_width_m` in wall
+    /// segments that every beam passes ([`crate::doors`]).
+    #[serde(default, skip_serializing_if = "Param::is_zero")]
+    pub doors: Param,
+    #[serde(default = "d_door_width", skip_serializing_if = "is_default_door")]
+    pub door_width_m: f64,
+}
+
+impl Default for GlassConfig {
+    /// Glass off; the field defaults of a config without `glass` (zeros, as before doors).
+    fn default() -> Self {
+        GlassConfig {
+            severity: 0.0,
+            wall_fraction: Param::default(),
+            min_length_m: 0.0,
+            pass_prob: Param::default(),
+            max_incidence_deg: 0.0,
+            doors: Param::default(),
+            door_width_m: d_door_width(),
+        }
+    }
+}
+
+fn d_door_width() -> f64 {
+    0.9
+}
+fn is_default_door(w: &f64) -> bool {
+    *w == d_door_width()
 }
 
 fn d_glass_len() -> f64 {
@@ -589,6 +666,25 @@ impl SimConfig {
                 format!("expected 0..=90, got {}", e.glass.max_incidence_deg),
             ));
         }
+        e.glass.doors.check("errors.glass.doors", 0.0, 100.0)?;
+        if !e.glass.doors.is_zero() && !(e.glass.door_width_m > 0.0 && e.glass.door_width_m <= 5.0)
+        {
+            return Err(SimError::config(
+                "errors.glass.door_width_m",
+                format!("expected 0 < width <= 5 m, got {}", e.glass.door_width_m),
+            ));
+        }
+        nonneg("errors.people.severity", e.people.severity)?;
+        e.people.count.check("errors.people.count", 0.0, 100.0)?;
+        e.people
+            .speed_mps
+            .check("errors.people.speed_mps", 0.0, 5.0)?;
+        if !e.people.count.is_zero() && !(e.people.radius_m > 0.0 && e.people.radius_m <= 1.0) {
+            return Err(SimError::config(
+                "errors.people.radius_m",
+                format!("expected 0 < radius <= 1 m, got {}", e.people.radius_m),
+            ));
+        }
         nonneg("errors.pseudoslam.severity", e.pseudoslam.severity)?;
         e.pseudoslam
             .noise_sigma_px
@@ -619,6 +715,15 @@ impl SimConfig {
                         .into(),
                 ));
             }
+            if e.people.severity > 0.0 && e.people.count.hi() > 0.0
+                || e.glass.severity > 0.0 && e.glass.doors.hi() > 0.0
+                || !self.furniture.clutter.is_off()
+            {
+                return Err(SimError::config(
+                    "errors",
+                    "people, open doors and clutter need engine \"exact\"".into(),
+                ));
+            }
         }
         Ok(())
     }
@@ -630,6 +735,7 @@ impl SimConfig {
         c.errors.odometry.severity = 0.0;
         c.errors.heading.severity = 0.0;
         c.errors.glass.severity = 0.0;
+        c.errors.people.severity = 0.0;
         c.errors.pseudoslam.severity = 0.0;
         c
     }

@@ -40,6 +40,19 @@ pub struct ErrorParams {
     /// cos of the largest incidence angle (from the normal) at which glass transmits.
     pub glass_cos_incidence: f64,
     pub glass_min_length_m: f64,
+    /// Accidental observations: open doors this episode, and their width (m).
+    #[serde(default, skip_serializing_if = "is_zero_count")]
+    pub open_doors: usize,
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub door_width_m: f64,
+    /// Accidental observations: people walking through the survey, their speed (m/s) and
+    /// radius (m).
+    #[serde(default, skip_serializing_if = "is_zero_count")]
+    pub people: usize,
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub people_speed_mps: f64,
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub people_radius_m: f64,
     /// PseudoSLAM parity: per-beam diagonal offset std (cells).
     pub pseudo_beam_sigma_px: f64,
     /// PseudoSLAM parity: per-scan registration error std, translation (cells) and rotation (rad).
@@ -57,7 +70,7 @@ impl ErrorParams {
         let gl = &cfg.glass;
         let ps = &cfg.pseudoslam;
         let deg = std::f64::consts::PI / 180.0;
-        ErrorParams {
+        let mut p = ErrorParams {
             range_sigma_m: sn.severity * sn.range_sigma_m.draw(rng),
             spurious_prob: (sn.severity * sn.spurious_prob.draw(rng)).min(1.0),
             dropout_prob: (sn.severity * sn.dropout_prob.draw(rng)).min(1.0),
@@ -80,7 +93,20 @@ impl ErrorParams {
             pseudo_beam_sigma_px: ps.severity * ps.noise_sigma_px.draw(rng),
             pseudo_reg_linear_px: 0.1 * ps.severity * ps.registration_linear_px.draw(rng),
             pseudo_reg_angular: 0.1 * ps.severity * ps.registration_angular_deg.draw(rng) * deg,
+            ..ErrorParams::default()
+        };
+        // Drawn last and only when on, so configs without them draw exactly as before.
+        if gl.severity > 0.0 && !gl.doors.is_zero() {
+            p.open_doors = (gl.severity * gl.doors.draw(rng)).round() as usize;
+            p.door_width_m = gl.door_width_m;
         }
+        let pe = &cfg.people;
+        if pe.severity > 0.0 && !pe.count.is_zero() {
+            p.people = (pe.severity * pe.count.draw(rng)).round() as usize;
+            p.people_speed_mps = pe.speed_mps.draw(rng);
+            p.people_radius_m = pe.radius_m;
+        }
+        p
     }
 
     /// True when no model can perturb anything: the erroneous map is then the error-free map.
@@ -91,6 +117,8 @@ impl ErrorParams {
             && !self.has_odometry_error()
             && self.jump_prob == 0.0
             && (self.glass_fraction == 0.0 || self.glass_pass_prob == 0.0)
+            && self.open_doors == 0
+            && self.people == 0
             && self.pseudo_beam_sigma_px == 0.0
             && self.pseudo_reg_linear_px == 0.0
             && self.pseudo_reg_angular == 0.0
@@ -156,6 +184,13 @@ impl ErrorParams {
         }
         Some((r, hit))
     }
+}
+
+fn is_zero(v: &f64) -> bool {
+    *v == 0.0
+}
+fn is_zero_count(v: &usize) -> bool {
+    *v == 0
 }
 
 /// A standard normal draw.

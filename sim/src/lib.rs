@@ -9,22 +9,27 @@
 //! ```
 
 pub mod bench;
+mod clutter;
 mod config;
+mod doors;
 mod error;
 mod errors;
 mod mapping;
 pub mod output;
+pub mod people;
 mod pixel;
 mod segments;
 mod simulator;
 pub mod vlp16;
 mod world;
 
+pub use clutter::{ClutterConfig, ClutterCounts};
 pub use config::{
     Engine, ErrorConfig, FurnitureConfig, GlassConfig, HeadingConfig, LaserConfig, MapConfig,
-    MapUpdate, OdometryConfig, Param, PseudoslamErrorConfig, RobotConfig, SensorNoiseConfig,
-    SimConfig, StartConfig,
+    MapUpdate, OdometryConfig, Param, PeopleConfig, PseudoslamErrorConfig, RobotConfig,
+    SensorNoiseConfig, SimConfig, StartConfig,
 };
+pub use doors::DoorOpening;
 pub use error::SimError;
 pub use errors::{ErrorEvent, ErrorParams};
 pub use mapping::MapBuilder;

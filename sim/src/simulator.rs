@@ -7,9 +7,12 @@ use serde::{Deserialize, Serialize};
 
 use crate::SimError;
 use crate::config::{Engine, SimConfig};
+use crate::doors::{DoorOpening, draw_doors, in_opening};
 use crate::errors::{ErrorEvent, ErrorParams, normal};
 use crate::mapping::MapBuilder;
+use crate::people::{ACTION_S, Walker, draw_walkers, first_walker_hit};
 use crate::pixel::{BeamMemo, DirCache, PixelGrid, directions, round_half_even};
+use crate::segments::RayHit;
 use crate::world::World;
 
 /// The discrete actions of PseudoSLAM's gym env. `Left` turns counter-clockwise in our y-up
@@ -84,6 +87,9 @@ pub struct Simulator {
     rng: ChaCha8Rng,
     params: ErrorParams,
     glass: Vec<bool>,
+    /// Open doors and walkers of this episode (accidental observations).
+    doors: Vec<DoorOpening>,
+    walkers: Vec<Walker>,
     true_pose: Pose2,
     est_pose: Pose2,
     est_is_true: bool,
@@ -159,6 +165,8 @@ impl Simulator {
             ef_map: MapBuilder::new(meta, &cfg.map),
             err_map: None,
             glass: vec![false; world.segments().len()],
+            doors: Vec::new(),
+            walkers: Vec::new(),
             world,
             cfg: cfg.clone(),
             rng: ChaCha8Rng::seed_from_u64(seed),
@@ -207,6 +215,20 @@ impl Simulator {
                     && self.rng.random_bool(p.glass_fraction)
             })
             .collect();
+        self.doors = draw_doors(
+            self.world.segments(),
+            &self.glass,
+            p.open_doors,
+            p.door_width_m,
+            &mut self.rng,
+        );
+        self.walkers = draw_walkers(
+            &self.world,
+            p.people,
+            p.people_speed_mps,
+            p.people_radius_m,
+            &mut self.rng,
+        );
         let start = self.start_pose()?;
         self.true_pose = start;
         self.est_pose = start;
@@ -588,15 +610,7 @@ impl Simulator {
             let mut cur = first;
             let mut passes = 0;
             while let Some(h) = cur {
-                if !self.glass[h.segment] || passes >= 8 || self.params.glass_pass_prob == 0.0 {
-                    break;
-                }
-                let s = self.world.segments()[h.segment];
-                let (ex, ey) = (s.b[0] - s.a[0], s.b[1] - s.a[1]);
-                let cos_inc = (d[0] * ey - d[1] * ex).abs() / ex.hypot(ey);
-                if cos_inc < self.params.glass_cos_incidence
-                    || !self.rng.random_bool(self.params.glass_pass_prob)
-                {
+                if passes >= 8 || !self.transmits(h, [t.x, t.y], d) {
                     break;
                 }
                 passes += 1;
@@ -606,6 +620,16 @@ impl Simulator {
                     .index()
                     .cast([t.x, t.y], d, h.t, self.range, |j| j == seg);
                 (er, ehit) = cur.map_or((self.range, false), |h| (h.t, true));
+            }
+            if let Some(pt) = first_walker_hit(
+                &self.walkers,
+                self.params.people_radius_m,
+                self.steps as f64 * ACTION_S,
+                [t.x, t.y],
+                d,
+                er,
+            ) {
+                (er, ehit) = (pt, true);
             }
             let Some((mr, mhit)) = self.params.measure(er, ehit, self.range, &mut self.rng) else {
                 continue;
@@ -642,6 +666,23 @@ impl Simulator {
         self.scratch_err_ends = err_ends;
         self.scratch_err_hits = err_hits;
         self.scratch_shifts = err_origins_shift;
+    }
+
+    /// Does the beam from `o` along `d` pass the segment of `h`: an open door, or glass near
+    /// normal incidence with the episode's pass probability?
+    fn transmits(&mut self, h: RayHit, o: [f64; 2], d: [f64; 2]) -> bool {
+        let s = self.world.segments()[h.segment];
+        let p = [o[0] + d[0] * h.t, o[1] + d[1] * h.t];
+        if in_opening(&self.doors, h.segment, &s, p) {
+            return true;
+        }
+        if !self.glass[h.segment] || self.params.glass_pass_prob == 0.0 {
+            return false;
+        }
+        let (ex, ey) = (s.b[0] - s.a[0], s.b[1] - s.a[1]);
+        let cos_inc = (d[0] * ey - d[1] * ex).abs() / ex.hypot(ey);
+        cos_inc >= self.params.glass_cos_incidence
+            && self.rng.random_bool(self.params.glass_pass_prob)
     }
 
     fn scan_grid(&mut self) {
@@ -777,6 +818,14 @@ impl Simulator {
     }
     pub fn error_events(&self) -> &[ErrorEvent] {
         &self.events
+    }
+    /// The open doors of this episode.
+    pub fn open_doors(&self) -> &[DoorOpening] {
+        &self.doors
+    }
+    /// The people walking through this episode.
+    pub fn walkers(&self) -> &[Walker] {
+        &self.walkers
     }
     /// Which segments of [`World::segments`] are glass this episode.
     pub fn glass_segments(&self) -> &[bool] {

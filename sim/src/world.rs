@@ -1,5 +1,5 @@
 //! The simulated world of one plan: ground-truth raster, clean plan map, wall segments,
-//! optional random furniture.
+//! optional random furniture and clutter.
 
 use houseexpo::Plan;
 use ogm::{Cell, GridMeta, Pose2, TrinaryGrid};
@@ -7,6 +7,7 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
 use crate::SimError;
+use crate::clutter::{ClutterCounts, place_clutter};
 use crate::config::{Engine, SimConfig};
 use crate::pixel::round_half_even;
 use crate::segments::{Segment, SegmentIndex};
@@ -29,6 +30,7 @@ pub struct World {
     n_plan_free: usize,
     index: SegmentIndex,
     furniture: Vec<Vec<[f64; 2]>>,
+    clutter: ClutterCounts,
     /// PseudoSLAM engine: the disc patch of `make_circle(r)` as (dx, dy) cell offsets.
     crash_patch: Vec<(i64, i64)>,
     radius_px: i64,
@@ -162,6 +164,14 @@ impl World {
             .collect();
         let mut occupied: Vec<bool> = plan_free.iter().map(|f| !f).collect();
         let furniture = place_furniture(&meta, &plan_free, &mut occupied, &mut segments, cfg, seed);
+        let clutter = place_clutter(
+            &meta,
+            &plan_free,
+            &mut occupied,
+            &mut segments,
+            &cfg.furniture.clutter,
+            seed,
+        );
         Ok(World::assemble(
             plan.id.clone(),
             cfg,
@@ -169,7 +179,7 @@ impl World {
             occupied,
             plan_free,
             segments,
-            furniture,
+            (furniture, clutter),
         ))
     }
 
@@ -235,6 +245,14 @@ impl World {
         let mut occupied: Vec<bool> = plan_free.iter().map(|f| !f).collect();
         let mut segments = boundary_segments(&meta, &occupied);
         let furniture = place_furniture(&meta, &plan_free, &mut occupied, &mut segments, cfg, seed);
+        let clutter = place_clutter(
+            &meta,
+            &plan_free,
+            &mut occupied,
+            &mut segments,
+            &cfg.furniture.clutter,
+            seed,
+        );
         Ok(World::assemble(
             id.to_string(),
             cfg,
@@ -242,7 +260,7 @@ impl World {
             occupied,
             plan_free,
             segments,
-            furniture,
+            (furniture, clutter),
         ))
     }
 
@@ -253,7 +271,7 @@ impl World {
         occupied: Vec<bool>,
         plan_free: Vec<bool>,
         segments: Vec<Segment>,
-        furniture: Vec<Vec<[f64; 2]>>,
+        (furniture, clutter): (Vec<Vec<[f64; 2]>>, ClutterCounts),
     ) -> World {
         let res = meta.resolution;
         let size = [meta.width as f64 * res, meta.height as f64 * res];
@@ -276,6 +294,7 @@ impl World {
             n_plan_free,
             index,
             furniture,
+            clutter,
             crash_patch,
             radius_px,
         }
@@ -298,6 +317,11 @@ impl World {
     }
     pub fn furniture(&self) -> &[Vec<[f64; 2]>] {
         &self.furniture
+    }
+    /// The chairs, tables and shelves placed ([`crate::clutter`]); their legs and outlines are
+    /// in [`Self::segments`] (not walls) and [`Self::occupied`].
+    pub fn clutter(&self) -> ClutterCounts {
+        self.clutter
     }
     /// Ground-truth obstacle flags, row-major, row 0 at the bottom.
     pub fn occupied(&self) -> &[bool] {
