@@ -201,7 +201,14 @@ fn fuzz(
 /// Panics are caught and counted; the hook is silenced while fuzzing, then restored.
 static HOOK: Mutex<()> = Mutex::new(());
 
-fn run_targets(targets: Vec<(&str, Vec<Vec<u8>>, Box<dyn Fn(&[u8]) -> Result<(), String>>)>) {
+/// A fuzz target: name, seed inputs, parser.
+type Target<'a> = (
+    &'a str,
+    Vec<Vec<u8>>,
+    Box<dyn Fn(&[u8]) -> Result<(), String>>,
+);
+
+fn run_targets(targets: Vec<Target>) {
     let _guard = HOOK.lock().unwrap_or_else(|e| e.into_inner());
     std::panic::set_hook(Box::new(|_| {}));
     let mut failed = Vec::new();
@@ -649,11 +656,11 @@ fn config_variants(json: &[u8]) -> Vec<Vec<u8>> {
             }
         }
         let mut r = root.clone();
-        if let Some((last, parent)) = path.split_last() {
-            if let Some(m) = pointer(&mut r, parent).as_object_mut() {
-                m.remove(last);
-                out.push(serde_json::to_vec(&r).unwrap());
-            }
+        if let Some((last, parent)) = path.split_last()
+            && let Some(m) = pointer(&mut r, parent).as_object_mut()
+        {
+            m.remove(last);
+            out.push(serde_json::to_vec(&r).unwrap());
         }
     }
     out
@@ -708,7 +715,7 @@ fn config_prober_runs_every_variant_without_panic_or_hang() {
     let plan2 = plan.clone();
     let sim_seed = read("configs/sim/gan-slam.json");
     let all = |seeds: Vec<u8>| config_variants(&seeds);
-    let targets: Vec<(&str, Vec<Vec<u8>>, Box<dyn Fn(&[u8]) -> Result<(), String>>)> = vec![
+    let targets: Vec<Target> = vec![
         (
             "probe_sim",
             all(sim_seed),

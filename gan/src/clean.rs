@@ -15,6 +15,9 @@ use crate::data::{input_planes, resize, time_image};
 use crate::nets::Generator;
 use crate::train::load_module;
 
+/// A tile waiting for the generator: its corner (x, y), map values and time plane.
+type PendingTile = (usize, usize, Vec<f32>, Option<Vec<f32>>);
+
 /// How the map meets the generator.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Mode {
@@ -295,7 +298,7 @@ impl Cleaner {
         // covers stay unknown. Up to `TILE_BATCH` tiles go through the generator per pass (the
         // per-tile work at the model size is too small to keep both cores busy); only that
         // many are held at once, however large the map.
-        let mut run = |batch: &mut Vec<(usize, usize, Vec<f32>, Option<Vec<f32>>)>| {
+        let mut run = |batch: &mut Vec<PendingTile>| {
             let inputs: Vec<(&[f32], Option<&[f32]>)> = batch
                 .iter()
                 .map(|(_, _, t, tt)| (t.as_slice(), tt.as_deref()))

@@ -10,8 +10,11 @@ const MARGIN: usize = 8;
 
 type Rgb = [u8; 3];
 
-/// The losses to draw: name, colour, value.
-fn series() -> [(&'static str, Rgb, fn(&StepLosses) -> f32); 5] {
+/// One loss to draw: name, colour, value.
+type Series = (&'static str, Rgb, fn(&StepLosses) -> f32);
+
+/// The losses to draw.
+fn series() -> [Series; 5] {
     [
         ("paired", [30, 110, 200], |l| l.paired),
         ("nce_x", [40, 160, 60], |l| l.nce_x),
@@ -73,7 +76,7 @@ pub fn loss_curve_png(losses: &[StepLosses]) -> Result<(Vec<u8>, Vec<&'static st
         ] {
             line(&mut px, (a.0, a.1 as i64), (b.0, b.1 as i64), grey, h);
         }
-        let v: Vec<f32> = losses.iter().map(|s| f(s)).collect();
+        let v: Vec<f32> = losses.iter().map(f).collect();
         let v = smooth(&v, k);
         let (lo, hi) = v
             .iter()

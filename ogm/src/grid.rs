@@ -123,10 +123,13 @@ pub const MAX_CELLS: usize = 1 << 28;
 /// [`MAX_CELLS`]; else the reason, for an error that names the file or key.
 pub fn check_cells(width: f64, height: f64) -> Result<(), String> {
     let cells = width * height;
-    if width.is_finite() && height.is_finite() && width >= 0.0 && height >= 0.0 {
-        if cells <= MAX_CELLS as f64 {
-            return Ok(());
-        }
+    if width.is_finite()
+        && height.is_finite()
+        && width >= 0.0
+        && height >= 0.0
+        && cells <= MAX_CELLS as f64
+    {
+        return Ok(());
     }
     Err(format!(
         "a {width:.0} × {height:.0} cell grid ({cells:.3e} cells) exceeds the limit of 2^28 = {MAX_CELLS} cells"

@@ -88,28 +88,6 @@ impl Iterator for RayCells {
     }
 }
 
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn horizontal_and_diagonal_rays() {
-        let c: Vec<_> = ray_cells(0.5, 0.5, 3.5, 0.5).collect();
-        assert_eq!(c, vec![(0, 0), (1, 0), (2, 0), (3, 0)]);
-        let c: Vec<_> = ray_cells(0.2, 0.5, 2.7, 2.1).collect();
-        assert_eq!(c.first(), Some(&(0, 0)));
-        assert_eq!(c.last(), Some(&(2, 2)));
-        // 4-connected: each step changes one coordinate by one.
-        for w in c.windows(2) {
-            assert_eq!((w[1].0 - w[0].0).abs() + (w[1].1 - w[0].1).abs(), 1);
-        }
-        let c: Vec<_> = ray_cells(3.5, 3.5, 0.5, 1.5).collect();
-        assert_eq!(c.first(), Some(&(3, 3)));
-        assert_eq!(c.last(), Some(&(0, 1)));
-        assert_eq!(ray_cells(1.2, 1.3, 1.7, 1.9).count(), 1);
-    }
-}
-
 /// Bresenham's line between integer cells `a` and `b`, both included, each cell visited once in
 /// order (for drawing; for ray updates use [`ray_cells`], which misses no touched cell).
 pub fn line_cells(a: (i64, i64), b: (i64, i64), mut visit: impl FnMut(i64, i64)) {
@@ -131,5 +109,27 @@ pub fn line_cells(a: (i64, i64), b: (i64, i64), mut visit: impl FnMut(i64, i64))
             err += dx;
             y += sy;
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn horizontal_and_diagonal_rays() {
+        let c: Vec<_> = ray_cells(0.5, 0.5, 3.5, 0.5).collect();
+        assert_eq!(c, vec![(0, 0), (1, 0), (2, 0), (3, 0)]);
+        let c: Vec<_> = ray_cells(0.2, 0.5, 2.7, 2.1).collect();
+        assert_eq!(c.first(), Some(&(0, 0)));
+        assert_eq!(c.last(), Some(&(2, 2)));
+        // 4-connected: each step changes one coordinate by one.
+        for w in c.windows(2) {
+            assert_eq!((w[1].0 - w[0].0).abs() + (w[1].1 - w[0].1).abs(), 1);
+        }
+        let c: Vec<_> = ray_cells(3.5, 3.5, 0.5, 1.5).collect();
+        assert_eq!(c.first(), Some(&(3, 3)));
+        assert_eq!(c.last(), Some(&(0, 1)));
+        assert_eq!(ray_cells(1.2, 1.3, 1.7, 1.9).count(), 1);
     }
 }

@@ -37,6 +37,14 @@ pub enum MapUpdate {
     Overwrite,
 }
 
+/// Is `v` outside (0, max] (NaN included)?
+fn out_of(v: f64, max: f64) -> bool {
+    v.is_nan() || v <= 0.0 || v > max
+}
+
+/// Most furniture or clutter pieces of one kind per world.
+const MAX_PIECES: usize = 1000;
+
 /// A fixed value or a uniform range `[lo, hi]` drawn once per episode.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(untagged)]
@@ -612,6 +620,20 @@ impl SimConfig {
             }
         }
         nonneg("furniture.clearance_m", f.clearance_m)?;
+        // Each piece takes up to 200 placement tries: the counts bound the world's build time.
+        for (key, n) in [
+            ("furniture.count", f.count),
+            ("furniture.clutter.chairs", f.clutter.chairs),
+            ("furniture.clutter.tables", f.clutter.tables),
+            ("furniture.clutter.shelves", f.clutter.shelves),
+        ] {
+            if n > MAX_PIECES {
+                return Err(SimError::config(
+                    key,
+                    format!("expected at most {MAX_PIECES} pieces per world, got {n}"),
+                ));
+            }
+        }
         let e = &self.errors;
         nonneg("errors.sensor_noise.severity", e.sensor_noise.severity)?;
         e.sensor_noise
@@ -667,8 +689,7 @@ impl SimConfig {
             ));
         }
         e.glass.doors.check("errors.glass.doors", 0.0, 100.0)?;
-        if !e.glass.doors.is_zero() && !(e.glass.door_width_m > 0.0 && e.glass.door_width_m <= 5.0)
-        {
+        if !e.glass.doors.is_zero() && out_of(e.glass.door_width_m, 5.0) {
             return Err(SimError::config(
                 "errors.glass.door_width_m",
                 format!("expected 0 < width <= 5 m, got {}", e.glass.door_width_m),
@@ -679,7 +700,7 @@ impl SimConfig {
         e.people
             .speed_mps
             .check("errors.people.speed_mps", 0.0, 5.0)?;
-        if !e.people.count.is_zero() && !(e.people.radius_m > 0.0 && e.people.radius_m <= 1.0) {
+        if !e.people.count.is_zero() && out_of(e.people.radius_m, 1.0) {
             return Err(SimError::config(
                 "errors.people.radius_m",
                 format!("expected 0 < radius <= 1 m, got {}", e.people.radius_m),

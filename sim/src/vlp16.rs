@@ -279,9 +279,7 @@ impl Vlp16Config {
     /// Checks rings, azimuth step and ranges.
     pub fn validate(&self) -> Result<(), Vlp16Error> {
         // Bounded so a sweep stays within 128 × 36 000 beams (docs/reliability.md).
-        if !(1..=128).contains(&self.rings)
-            || !(self.azimuth_step_deg >= 0.01 && self.azimuth_step_deg <= 360.0)
-        {
+        if !(1..=128).contains(&self.rings) || !(0.01..=360.0).contains(&self.azimuth_step_deg) {
             return Err(Vlp16Error::Config(format!(
                 "rings {} must be in 1..=128 and azimuth_step_deg {} in [0.01, 360]",
                 self.rings, self.azimuth_step_deg

@@ -429,6 +429,26 @@ fn bad_configs_and_plans_get_errors_naming_the_key_or_plan() {
         v["resolution_m"] = 0.05.into();
     });
     assert!(e.contains("errors.sensor_noise"), "{e}");
+    // The real-map models' keys are range-checked by name too.
+    let e = config_error(|v| v["furniture"]["clutter"] = serde_json::json!({ "chairs": 1000000 }));
+    assert!(
+        e.contains("furniture.clutter.chairs") && e.contains("1000"),
+        "{e}"
+    );
+    let e =
+        config_error(|v| v["errors"]["people"] = serde_json::json!({ "severity": 1, "count": -1 }));
+    assert!(e.contains("errors.people.count"), "{e}");
+    let e = config_error(|v| {
+        v["errors"]["people"] = serde_json::json!({ "severity": 1, "count": 2, "radius_m": 0 })
+    });
+    assert!(e.contains("errors.people.radius_m"), "{e}");
+    let e = config_error(|v| v["errors"]["glass"]["doors"] = serde_json::json!([3, 1]));
+    assert!(e.contains("errors.glass.doors"), "{e}");
+    let e = config_error(|v| {
+        v["errors"]["glass"]["doors"] = 1.into();
+        v["errors"]["glass"]["door_width_m"] = 1e30.into();
+    });
+    assert!(e.contains("errors.glass.door_width_m"), "{e}");
 
     let mut cfg = preset("gan-slam");
     cfg.resolution_m = 0.0005;

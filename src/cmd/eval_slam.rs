@@ -37,7 +37,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     );
     let traj = Trajectory::read(&args.trajectory)?;
     anyhow::ensure!(
-        traj.len() > 0,
+        !traj.is_empty(),
         "{}: no poses (expected TUM `t x y z qx qy qz qw` or CSV lines)",
         args.trajectory.display()
     );
@@ -64,7 +64,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         let reference_path = reference;
         let reference = Trajectory::read(reference)?;
         anyhow::ensure!(
-            reference.len() > 0,
+            !reference.is_empty(),
             "{}: no poses in the reference trajectory",
             reference_path.display()
         );

@@ -66,7 +66,9 @@ impl CloudMapConfig {
             )));
         }
         if !(1..=100_000).contains(&cfg.lidar3d.scan.bins)
-            || !(cfg.lidar3d.scan.z_min <= cfg.lidar3d.scan.z_max)
+            || cfg.lidar3d.scan.z_min.is_nan()
+            || cfg.lidar3d.scan.z_max.is_nan()
+            || cfg.lidar3d.scan.z_min > cfg.lidar3d.scan.z_max
         {
             return Err(cerr(
                 "lidar3d.scan: need 1 ≤ bins ≤ 100000 and z_min ≤ z_max".into(),

@@ -291,7 +291,7 @@ impl Mapper2d {
         let mean = 0.5 * (bxx + byy);
         let root = (0.25 * (bxx - byy).powi(2) + bxy * bxy).sqrt();
         let (l1, l2) = (mean + root, mean - root);
-        if !(l1 > 0.0) {
+        if l1.is_nan() || l1 <= 0.0 {
             return *base;
         }
         let ratio = (l2 / l1).clamp(min_ratio, 1.0);
