@@ -22,6 +22,7 @@ fn map_bundled_intel_piece_and_load_the_result() {
         .arg("--add-odometry-noise")
         .arg("--limit")
         .arg("150")
+        .arg("--vector")
         .output()
         .unwrap();
     assert!(
@@ -55,6 +56,29 @@ fn map_bundled_intel_piece_and_load_the_result() {
         free > 20 * occupied / 10 && occupied > 1000,
         "{unknown} {free} {occupied}"
     );
+    // --vector: the map's vector plan, walls as LineStrings in metres inside the map's extent.
+    let geo: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(out.join("vector/plan.geojson")).unwrap()).unwrap();
+    let walls: Vec<&serde_json::Value> = geo["features"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter(|f| f["geometry"]["type"] == "LineString")
+        .collect();
+    assert!(walls.len() > 10, "{} walls", walls.len());
+    let (x0, y0) = (map.meta().origin.x, map.meta().origin.y);
+    let (x1, y1) = (
+        x0 + map.width() as f64 * map.resolution(),
+        y0 + map.height() as f64 * map.resolution(),
+    );
+    for w in &walls {
+        for p in w["geometry"]["coordinates"].as_array().unwrap() {
+            let (x, y) = (p[0].as_f64().unwrap(), p[1].as_f64().unwrap());
+            assert!(x >= x0 - 0.1 && x <= x1 + 0.1 && y >= y0 - 0.1 && y <= y1 + 0.1);
+        }
+    }
+    let dxf = std::fs::read_to_string(out.join("vector/plan.dxf")).unwrap();
+    assert!(dxf.contains("WALLS"));
     // The trajectory has one pose per accepted scan and scores against the log's own poses.
     let st = ganslam()
         .args(["eval-slam", "--json", "--trajectory"])

@@ -86,6 +86,24 @@ pub struct Args {
     /// With --mcap: publish /map every N mapper nodes (and at the end).
     #[arg(long, default_value_t = 25)]
     mcap_map_every: usize,
+    /// Also write the vector floor plan (plan.geojson, plan.svg, plan.dxf) of the cleaned map
+    /// (of the map without --model) into OUT/vector/.
+    #[arg(long)]
+    vector: bool,
+}
+
+/// `--vector`: the vector plan of the run's final map, the cleaned one when there is one.
+fn write_vector(args: &Args) -> anyhow::Result<()> {
+    if !args.vector {
+        return Ok(());
+    }
+    let cleaned = args.out.join("map_clean.yaml");
+    let map = if args.model.is_some() && cleaned.exists() {
+        cleaned
+    } else {
+        args.out.join("map.yaml")
+    };
+    super::vectorize::vectorize_cleaned(&map, 0.05, &args.out.join("vector"))
 }
 
 /// Scans to map, from a CARMEN log or a ROS recording, with the laser's mounting on the robot
@@ -403,7 +421,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         args.out.join("report.json"),
         serde_json::to_string_pretty(&report)?.as_bytes(),
     )?;
-    Ok(())
+    write_vector(&args)
 }
 
 /// A folder of 3-D point clouds: the lidar3d front end (DLO odometry → LaserScans) into the same
@@ -454,5 +472,5 @@ fn map_clouds(args: &Args) -> anyhow::Result<()> {
         report["ground_truth"] = t;
         write_atomic(&path, serde_json::to_string_pretty(&report)?.as_bytes())?;
     }
-    Ok(())
+    write_vector(args)
 }
