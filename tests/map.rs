@@ -66,10 +66,11 @@ fn map_bundled_intel_piece_and_load_the_result() {
         .filter(|f| f["geometry"]["type"] == "LineString")
         .collect();
     assert!(walls.len() > 10, "{} walls", walls.len());
-    let (x0, y0) = (map.meta().origin.x, map.meta().origin.y);
+    let m = map.meta;
+    let (x0, y0) = (m.origin.x, m.origin.y);
     let (x1, y1) = (
-        x0 + map.width() as f64 * map.resolution(),
-        y0 + map.height() as f64 * map.resolution(),
+        x0 + m.width as f64 * m.resolution,
+        y0 + m.height as f64 * m.resolution,
     );
     for w in &walls {
         for p in w["geometry"]["coordinates"].as_array().unwrap() {
@@ -245,4 +246,107 @@ fn simulated_vlp16_survey_maps_and_scores_against_the_plan() {
     assert!(!st.status.success());
     assert!(String::from_utf8_lossy(&st.stderr).contains("nope.yaml"));
     assert!(!dir.path().join("other").exists());
+
+    // The same clouds as sensor_msgs/PointCloud2 in a ROS 2 MCAP map to the same map.
+    let bag = dir.path().join("survey.mcap");
+    write_cloud_mcap(&survey, &bag);
+    let out_bag = dir.path().join("map_bag");
+    let st = ganslam()
+        .arg("map")
+        .arg(&bag)
+        .arg("--config")
+        .arg(root.join("configs/slam/vlp16.json"))
+        .arg("--out")
+        .arg(&out_bag)
+        .output()
+        .unwrap();
+    assert!(
+        st.status.success(),
+        "{}",
+        String::from_utf8_lossy(&st.stderr)
+    );
+    let a = ogm::io::load_map(out.join("map.yaml")).unwrap();
+    let b = ogm::io::load_map(out_bag.join("map.yaml")).unwrap();
+    assert_eq!(a.meta.width, b.meta.width);
+    let same = a
+        .occupancy
+        .data()
+        .iter()
+        .zip(b.occupancy.data())
+        .filter(|(x, y)| x == y)
+        .count();
+    assert!(
+        same as f64 >= 0.999 * a.occupancy.data().len() as f64,
+        "{same} of {} cells agree",
+        a.occupancy.data().len()
+    );
+}
+
+/// The KITTI clouds of `dir` (stamps from its times.txt) as a ROS 2 MCAP of
+/// sensor_msgs/PointCloud2 on /velodyne_points: x, y, z, intensity as FLOAT32, CDR.
+fn write_cloud_mcap(dir: &Path, bag: &Path) {
+    let times: Vec<f64> = std::fs::read_to_string(dir.join("times.txt"))
+        .unwrap()
+        .lines()
+        .map(|l| l.trim().parse().unwrap())
+        .collect();
+    let mut bins: Vec<_> = std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|x| x == "bin"))
+        .collect();
+    bins.sort();
+    let mut w = mcap::WriteOptions::new()
+        .profile("ros2")
+        .create(std::io::BufWriter::new(std::fs::File::create(bag).unwrap()))
+        .unwrap();
+    let schema = w
+        .add_schema("sensor_msgs/msg/PointCloud2", "ros2msg", b"")
+        .unwrap();
+    let ch = w
+        .add_channel(schema, "/velodyne_points", "cdr", &Default::default())
+        .unwrap();
+    for (i, (bin, &t)) in bins.iter().zip(&times).enumerate() {
+        let data = std::fs::read(bin).unwrap();
+        let mut b = vec![0u8, 1, 0, 0];
+        let put = |b: &mut Vec<u8>, v: u32| {
+            while !(b.len() - 4).is_multiple_of(4) {
+                b.push(0);
+            }
+            b.extend_from_slice(&v.to_le_bytes());
+        };
+        let string = |b: &mut Vec<u8>, s: &str| {
+            put(b, s.len() as u32 + 1);
+            b.extend_from_slice(s.as_bytes());
+            b.push(0);
+        };
+        let sec = t.floor();
+        put(&mut b, sec as u32);
+        put(&mut b, ((t - sec) * 1e9).round() as u32);
+        string(&mut b, "velodyne");
+        put(&mut b, 1);
+        put(&mut b, (data.len() / 16) as u32);
+        put(&mut b, 4);
+        for (k, name) in ["x", "y", "z", "intensity"].iter().enumerate() {
+            string(&mut b, name);
+            put(&mut b, 4 * k as u32);
+            b.push(7);
+            put(&mut b, 1);
+        }
+        b.push(0);
+        put(&mut b, 16);
+        put(&mut b, data.len() as u32);
+        put(&mut b, data.len() as u32);
+        b.extend_from_slice(&data);
+        b.push(1);
+        let ns = (t * 1e9).round() as u64;
+        let header = mcap::records::MessageHeader {
+            channel_id: ch,
+            sequence: i as u32,
+            log_time: ns,
+            publish_time: ns,
+        };
+        w.write_to_known_channel(&header, &b).unwrap();
+    }
+    w.finish().unwrap();
 }

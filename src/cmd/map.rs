@@ -86,6 +86,10 @@ pub struct Args {
     /// With --mcap: publish /map every N mapper nodes (and at the end).
     #[arg(long, default_value_t = 25)]
     mcap_map_every: usize,
+    /// Recordings: map this sensor_msgs/PointCloud2 topic through the 3-D front end (default:
+    /// the only PointCloud2 topic of a recording without a LaserScan topic).
+    #[arg(long)]
+    cloud_topic: Option<String>,
     /// Also write the vector floor plan (plan.geojson, plan.svg, plan.dxf) of the cleaned map
     /// (of the map without --model) into OUT/vector/.
     #[arg(long)]
@@ -261,7 +265,10 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         anyhow::ensure!(p.is_file(), "{}: no such file", p.display());
     }
     let _out = crate::cmd::claim_out(&args.out, "map", args.force)?;
-    if args.log.is_dir() && !slam::recording::is_recording(&args.log) {
+    let recording = slam::recording::is_recording(&args.log);
+    if args.log.is_dir() && !recording
+        || recording && slam::recording::maps_clouds(&args.log, args.cloud_topic.as_deref())?
+    {
         return map_clouds(&args);
     }
     let cfg = MapperConfig::load(&args.config)?;
@@ -435,10 +442,33 @@ fn map_clouds(args: &Args) -> anyhow::Result<()> {
     };
     let cfg = pipeline::CloudMapConfig::load(&config)?;
     let pb = progress::bar(0, "clouds");
-    let run = pipeline::map_folder(&args.log, &cfg, args.limit, &mut |i, n| {
+    let mut on_scan = |i: usize, n: usize| {
         pb.set_length(n as u64);
         pb.set_position(i as u64);
-    })?;
+    };
+    let run = if slam::recording::is_recording(&args.log) {
+        let rec = slam::recording::read_cloud_recording(&args.log, args.cloud_topic.as_deref())?;
+        for w in &rec.warnings {
+            eprintln!("warning: {w}");
+        }
+        let mut clouds = rec.clouds;
+        clouds.truncate(args.limit.unwrap_or(usize::MAX));
+        let frames = (0..clouds.len())
+            .map(|i| slam::lidar3d::io::Frame {
+                path: PathBuf::from(format!("{}#{}[{i}]", args.log.display(), rec.topic)),
+                stamp: clouds[i].0,
+            })
+            .collect();
+        let mut points = clouds.into_iter().map(|c| c.1);
+        pipeline::map_frames(
+            frames,
+            &cfg,
+            &mut |_| Ok(points.next().unwrap_or_default()),
+            &mut on_scan,
+        )?
+    } else {
+        pipeline::map_folder(&args.log, &cfg, args.limit, &mut on_scan)?
+    };
     pb.finish_and_clear();
     let (grid, time) = pipeline::write_outputs(&run, &cfg, &args.log, &args.out)?;
     let n = run.stats.len().max(1) as f64;

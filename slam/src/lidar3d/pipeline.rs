@@ -135,13 +135,29 @@ pub fn map_folder(
     if let Some(n) = limit {
         frames.truncate(n);
     }
+    map_frames(
+        frames,
+        cfg,
+        &mut |f: &Frame| Ok(read_cloud(&f.path)?),
+        on_scan,
+    )
+}
+
+/// Runs the whole front end over `frames`, each cloud from `read` (a file, a recording's
+/// message). `on_scan(done, total)` reports progress.
+pub fn map_frames(
+    frames: Vec<Frame>,
+    cfg: &CloudMapConfig,
+    read: &mut dyn FnMut(&Frame) -> Result<Vec<[f32; 3]>, PipelineError>,
+    on_scan: &mut dyn FnMut(usize, usize),
+) -> Result<CloudRun, PipelineError> {
     let t0 = Instant::now();
     let mut odo = Odometry::new(cfg.lidar3d.odometry.clone());
     let mut mapper = Mapper2d::new(cfg.mapper.clone());
     let mut stats = Vec::with_capacity(frames.len());
     let mut poses = Vec::with_capacity(frames.len());
     for (i, f) in frames.iter().enumerate() {
-        let cloud = read_cloud(&f.path)?;
+        let cloud = read(f)?;
         let s = odo
             .process(&cloud)
             .map_err(|source| PipelineError::Odometry {

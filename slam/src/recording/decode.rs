@@ -54,6 +54,24 @@ pub struct TransformMsg {
     pub transform: Isometry3<f64>,
 }
 
+/// `sensor_msgs/PointCloud2` reduced to its finite x, y, z points (sensor frame).
+#[derive(Clone, Debug, PartialEq)]
+pub struct PointCloudMsg {
+    pub header: Header,
+    pub points: Vec<[f32; 3]>,
+}
+
+/// One `sensor_msgs/PointField`.
+struct PointField {
+    name: String,
+    offset: u32,
+    datatype: u8,
+}
+
+/// PointField datatypes FLOAT32 and FLOAT64.
+const FLOAT32: u8 = 7;
+const FLOAT64: u8 = 8;
+
 /// A cursor over one payload.
 pub struct Decoder<'a> {
     buf: &'a [u8],
@@ -115,6 +133,10 @@ impl<'a> Decoder<'a> {
         let mut a = [0u8; N];
         a.copy_from_slice(s);
         Ok(a)
+    }
+
+    pub fn u8(&mut self, what: &str) -> Result<u8, String> {
+        self.array::<1>(what).map(|[b]| b)
     }
 
     pub fn u32(&mut self, what: &str) -> Result<u32, String> {
@@ -253,6 +275,92 @@ pub fn tf_message(data: &[u8], wire: Wire) -> Result<Vec<TransformMsg>, String> 
         .collect()
 }
 
+pub fn point_cloud2(data: &[u8], wire: Wire) -> Result<PointCloudMsg, String> {
+    let mut d = Decoder::new(data, wire)?;
+    let header = d.header()?;
+    let (height, width) = (d.u32("height")? as usize, d.u32("width")? as usize);
+    // name (≥ 4), offset, datatype, count: at least 13 bytes each.
+    let n = d.seq_len("fields", 13)?;
+    let fields = (0..n)
+        .map(|_| {
+            let f = PointField {
+                name: d.string("fields.name")?,
+                offset: d.u32("fields.offset")?,
+                datatype: d.u8("fields.datatype")?,
+            };
+            d.u32("fields.count")?;
+            Ok(f)
+        })
+        .collect::<Result<Vec<_>, String>>()?;
+    let big_endian = d.u8("is_bigendian")? != 0;
+    let (point_step, row_step) = (d.u32("point_step")? as usize, d.u32("row_step")? as usize);
+    let len = d.seq_len("data", 1)?;
+    let bytes = d.take(len, "data")?;
+    let axis = |name: &str| {
+        let f = fields
+            .iter()
+            .find(|f| f.name == name)
+            .ok_or_else(|| format!("no field {name:?} (fields: {})", field_names(&fields)))?;
+        let size = match f.datatype {
+            FLOAT32 => 4,
+            FLOAT64 => 8,
+            t => {
+                return Err(format!(
+                    "field {name:?} has datatype {t}, expected FLOAT32 (7) or FLOAT64 (8)"
+                ));
+            }
+        };
+        if f.offset as usize + size > point_step {
+            return Err(format!(
+                "field {name:?} at offset {} overruns point_step {point_step}",
+                f.offset
+            ));
+        }
+        Ok((f.offset as usize, f.datatype))
+    };
+    let xyz = [axis("x")?, axis("y")?, axis("z")?];
+    if width > 0 && row_step < width.saturating_mul(point_step) {
+        return Err(format!(
+            "row_step {row_step} is less than width {width} × point_step {point_step}"
+        ));
+    }
+    if height.saturating_mul(row_step) > bytes.len() {
+        return Err(format!(
+            "height {height} × row_step {row_step} is more than the {} data bytes",
+            bytes.len()
+        ));
+    }
+    let read = |at: usize, (off, ty): (usize, u8)| -> f32 {
+        let p = at + off;
+        match (ty, big_endian) {
+            (FLOAT32, false) => {
+                f32::from_le_bytes([bytes[p], bytes[p + 1], bytes[p + 2], bytes[p + 3]])
+            }
+            (FLOAT32, true) => {
+                f32::from_be_bytes([bytes[p], bytes[p + 1], bytes[p + 2], bytes[p + 3]])
+            }
+            (_, false) => f64::from_le_bytes(bytes[p..p + 8].try_into().unwrap_or([0; 8])) as f32,
+            (_, true) => f64::from_be_bytes(bytes[p..p + 8].try_into().unwrap_or([0; 8])) as f32,
+        }
+    };
+    let mut points = Vec::with_capacity(height * width);
+    for r in 0..height {
+        for c in 0..width {
+            let at = r * row_step + c * point_step;
+            let p = xyz.map(|f| read(at, f));
+            if p.iter().all(|v| v.is_finite()) {
+                points.push(p);
+            }
+        }
+    }
+    Ok(PointCloudMsg { header, points })
+}
+
+fn field_names(fields: &[PointField]) -> String {
+    let v: Vec<&str> = fields.iter().map(|f| f.name.as_str()).collect();
+    v.join(", ")
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -281,5 +389,95 @@ mod tests {
         let h = Decoder::new(&b, Wire::Ros1).unwrap().header().unwrap();
         assert_eq!(h.stamp, 10.5);
         assert_eq!(h.frame_id, "odom");
+    }
+
+    /// A PointCloud2 payload in either wire format: fields x, y, z (f32 at 0, 4, 8) and
+    /// intensity, 16-byte points, `rows` × `cols`.
+    fn cloud_bytes(wire: Wire, rows: u32, cols: u32, points: &[[f32; 4]]) -> Vec<u8> {
+        let mut b: Vec<u8> = match wire {
+            Wire::Cdr => vec![0, 1, 0, 0],
+            Wire::Ros1 => 0u32.to_le_bytes().to_vec(),
+        };
+        let origin = if wire == Wire::Cdr { 4 } else { 0 };
+        let align = |b: &mut Vec<u8>, n: usize| {
+            while wire == Wire::Cdr && !(b.len() - origin).is_multiple_of(n) {
+                b.push(0);
+            }
+        };
+        let u32 = |b: &mut Vec<u8>, v: u32| {
+            align(b, 4);
+            b.extend_from_slice(&v.to_le_bytes());
+        };
+        let string = |b: &mut Vec<u8>, s: &str| {
+            let nul = (wire == Wire::Cdr) as u32;
+            u32(b, s.len() as u32 + nul);
+            b.extend_from_slice(s.as_bytes());
+            if nul == 1 {
+                b.push(0);
+            }
+        };
+        u32(&mut b, 12); // stamp sec
+        u32(&mut b, 250_000_000);
+        string(&mut b, "velodyne");
+        u32(&mut b, rows);
+        u32(&mut b, cols);
+        u32(&mut b, 4);
+        for (k, name) in ["x", "y", "z", "intensity"].iter().enumerate() {
+            string(&mut b, name);
+            u32(&mut b, 4 * k as u32);
+            b.push(FLOAT32);
+            u32(&mut b, 1);
+        }
+        b.push(0); // little endian
+        u32(&mut b, 16);
+        u32(&mut b, 16 * cols);
+        u32(&mut b, 16 * points.len() as u32);
+        for p in points {
+            for v in p {
+                b.extend_from_slice(&v.to_le_bytes());
+            }
+        }
+        b.push(1); // is_dense
+        b
+    }
+
+    #[test]
+    fn point_cloud2_gives_its_finite_points_in_both_wires() {
+        let pts = [
+            [1.0, 2.0, 3.0, 9.0],
+            [f32::NAN, 0.0, 0.0, 9.0],
+            [-4.5, 0.25, -1.0, 9.0],
+            [7.0, 8.0, 9.0, 9.0],
+        ];
+        for wire in [Wire::Cdr, Wire::Ros1] {
+            let c = point_cloud2(&cloud_bytes(wire, 2, 2, &pts), wire).unwrap();
+            assert_eq!(c.header.frame_id, "velodyne");
+            assert_eq!(c.header.stamp, 12.25);
+            assert_eq!(
+                c.points,
+                vec![[1.0, 2.0, 3.0], [-4.5, 0.25, -1.0], [7.0, 8.0, 9.0]]
+            );
+        }
+    }
+
+    #[test]
+    fn point_cloud2_sizes_are_checked_against_its_bytes() {
+        let pts = [[1.0, 2.0, 3.0, 0.0]; 2];
+        // Claims 1,000 rows of 2 points: more than the data holds.
+        let e = point_cloud2(&cloud_bytes(Wire::Cdr, 1000, 2, &pts), Wire::Cdr).unwrap_err();
+        assert!(e.contains("height 1000") && e.contains("data bytes"), "{e}");
+        let b = cloud_bytes(Wire::Ros1, 1, 2, &pts);
+        let e = point_cloud2(&b[..b.len() - 10], Wire::Ros1).unwrap_err();
+        assert!(e.contains("data"), "{e}");
+        // A cloud without z.
+        let b = cloud_bytes(Wire::Ros1, 1, 2, &pts);
+        let z_at = b.windows(5).position(|w| w == [1, 0, 0, 0, b'z']).unwrap();
+        let mut renamed = b.clone();
+        renamed[z_at + 4] = b'w';
+        let e = point_cloud2(&renamed, Wire::Ros1).unwrap_err();
+        assert!(
+            e.contains("no field \"z\"") && e.contains("x, y, w, intensity"),
+            "{e}"
+        );
     }
 }

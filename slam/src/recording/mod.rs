@@ -8,6 +8,7 @@
 //!
 //! A `map→odom` transform in the recording (a localiser that ran while recording) is never
 //! used: poses are only looked up below the odometry frame.
+mod clouds;
 pub mod decode;
 mod mcap_file;
 pub mod mcap_out;
@@ -21,7 +22,8 @@ use nalgebra::Isometry3;
 use ogm::Pose2;
 
 use crate::LaserScan;
-pub use decode::{Header, LaserScanMsg, OdometryMsg, TransformMsg, Wire};
+pub use clouds::{CloudRecording, maps_clouds, read_cloud_recording};
+pub use decode::{Header, LaserScanMsg, OdometryMsg, PointCloudMsg, TransformMsg, Wire};
 pub use tf::{TfBuffer, planar};
 
 pub const LASER_SCAN: &str = "sensor_msgs/LaserScan";
@@ -195,6 +197,15 @@ fn is_wanted(ty: &str) -> bool {
 
 /// Open any supported recording and return its topics and the mapper-relevant messages.
 pub fn read_container(path: &Path) -> Result<(Format, Container), RecordingError> {
+    read_container_of(path, &is_wanted)
+}
+
+/// Open any supported recording and return its topics and the messages whose type `wanted`
+/// accepts.
+fn read_container_of(
+    path: &Path,
+    is_wanted: &dyn Fn(&str) -> bool,
+) -> Result<(Format, Container), RecordingError> {
     let format = detect(path)?;
     let files = if path.is_dir() {
         rosbag2::read_metadata(path)?.files
@@ -204,9 +215,9 @@ pub fn read_container(path: &Path) -> Result<(Format, Container), RecordingError
     let mut merged: Option<Container> = None;
     for file in &files {
         let c = match format {
-            Format::Ros1Bag => ros1::read(file, &read_bytes(file)?, &is_wanted)?,
-            Format::Mcap => mcap_file::read(file, &read_bytes(file)?, &is_wanted)?,
-            Format::Rosbag2 => rosbag2::read_db3(file, &is_wanted)?,
+            Format::Ros1Bag => ros1::read(file, &read_bytes(file)?, is_wanted)?,
+            Format::Mcap => mcap_file::read(file, &read_bytes(file)?, is_wanted)?,
+            Format::Rosbag2 => rosbag2::read_db3(file, is_wanted)?,
         };
         let truncated = c
             .truncated
@@ -532,7 +543,7 @@ impl Context<'_> {
                     String::new()
                 } else {
                     format!(
-                        " (its {POINT_CLOUD2} topics {} are not mapped from recordings)",
+                        " (its {POINT_CLOUD2} topics {} map with --cloud-topic)",
                         clouds.join(", ")
                     )
                 };
