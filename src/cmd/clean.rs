@@ -58,6 +58,10 @@ pub struct CleanFlags {
     /// Keep the generator's output everywhere, also far from anything observed (the paper).
     #[arg(long)]
     no_reach: bool,
+    /// After the generator, unknown pockets inside known space up to this many m² with a
+    /// partly free rim become floor (furniture shadows); 0 turns it off.
+    #[arg(long, default_value_t = gan::clean::DEFAULT_FILL_HOLES_M2, value_parser = fill_area)]
+    fill_holes: f64,
 }
 
 impl CleanFlags {
@@ -75,9 +79,19 @@ impl CleanFlags {
             floating_max_equal: self.floating_max_equal,
             reach: (!self.no_reach).then_some(self.reach),
             overlap: self.overlap,
+            fill_holes_m2: (self.fill_holes > 0.0).then_some(self.fill_holes),
             ..CleanOptions::default()
         }
     }
+}
+
+/// `--fill-holes`: an area in m², 0 to 10,000.
+fn fill_area(s: &str) -> Result<f64, String> {
+    let v: f64 = s.parse().map_err(|e| format!("{s:?}: {e}"))?;
+    if !(0.0..=10_000.0).contains(&v) {
+        return Err(format!("{v} m²: expected 0 (off) to 10000"));
+    }
+    Ok(v)
 }
 
 /// `--overlap`: a fraction of the tile side in [0, 0.9] (1 would never advance a tile).
