@@ -7,6 +7,16 @@ fn ganslam() -> Command {
     Command::new(env!("CARGO_BIN_EXE_ganslam"))
 }
 
+/// Run `cmd` and fail the test with its stderr unless it succeeds.
+fn succeeds(cmd: &mut Command) {
+    let st = cmd.output().unwrap();
+    assert!(
+        st.status.success(),
+        "{}",
+        String::from_utf8_lossy(&st.stderr)
+    );
+}
+
 #[test]
 fn map_bundled_intel_piece_and_load_the_result() {
     let root = Path::new(env!("CARGO_MANIFEST_DIR"));
@@ -251,19 +261,15 @@ fn simulated_vlp16_survey_maps_and_scores_against_the_plan() {
     let bag = dir.path().join("survey.mcap");
     write_cloud_mcap(&survey, &bag);
     let out_bag = dir.path().join("map_bag");
-    let st = ganslam()
-        .arg("map")
-        .arg(&bag)
-        .arg("--config")
-        .arg(root.join("configs/slam/vlp16.json"))
-        .arg("--out")
-        .arg(&out_bag)
-        .output()
-        .unwrap();
-    assert!(
-        st.status.success(),
-        "{}",
-        String::from_utf8_lossy(&st.stderr)
+    let config = root.join("configs/slam/vlp16.json");
+    succeeds(
+        ganslam()
+            .arg("map")
+            .arg(&bag)
+            .arg("--config")
+            .arg(&config)
+            .arg("--out")
+            .arg(&out_bag),
     );
     let a = ogm::io::load_map(out.join("map.yaml")).unwrap();
     let b = ogm::io::load_map(out_bag.join("map.yaml")).unwrap();

@@ -163,15 +163,7 @@ impl World {
             .filter(|s| s.length() > 0.0)
             .collect();
         let mut occupied: Vec<bool> = plan_free.iter().map(|f| !f).collect();
-        let furniture = place_furniture(&meta, &plan_free, &mut occupied, &mut segments, cfg, seed);
-        let clutter = place_clutter(
-            &meta,
-            &plan_free,
-            &mut occupied,
-            &mut segments,
-            &cfg.furniture.clutter,
-            seed,
-        );
+        let obstacles = place_obstacles(&meta, &plan_free, &mut occupied, &mut segments, cfg, seed);
         Ok(World::assemble(
             plan.id.clone(),
             cfg,
@@ -179,7 +171,7 @@ impl World {
             occupied,
             plan_free,
             segments,
-            (furniture, clutter),
+            obstacles,
         ))
     }
 
@@ -244,15 +236,7 @@ impl World {
         }
         let mut occupied: Vec<bool> = plan_free.iter().map(|f| !f).collect();
         let mut segments = boundary_segments(&meta, &occupied);
-        let furniture = place_furniture(&meta, &plan_free, &mut occupied, &mut segments, cfg, seed);
-        let clutter = place_clutter(
-            &meta,
-            &plan_free,
-            &mut occupied,
-            &mut segments,
-            &cfg.furniture.clutter,
-            seed,
-        );
+        let obstacles = place_obstacles(&meta, &plan_free, &mut occupied, &mut segments, cfg, seed);
         Ok(World::assemble(
             id.to_string(),
             cfg,
@@ -260,7 +244,7 @@ impl World {
             occupied,
             plan_free,
             segments,
-            (furniture, clutter),
+            obstacles,
         ))
     }
 
@@ -529,6 +513,27 @@ fn boundary_segments(meta: &GridMeta, obstacle: &[bool]) -> Vec<Segment> {
         }
     }
     out
+}
+
+/// Furniture, then clutter: what a world holds besides its walls.
+fn place_obstacles(
+    meta: &GridMeta,
+    plan_free: &[bool],
+    occupied: &mut [bool],
+    segments: &mut Vec<Segment>,
+    cfg: &SimConfig,
+    seed: u64,
+) -> (Vec<Vec<[f64; 2]>>, ClutterCounts) {
+    let furniture = place_furniture(meta, plan_free, occupied, segments, cfg, seed);
+    let clutter = place_clutter(
+        meta,
+        plan_free,
+        occupied,
+        segments,
+        &cfg.furniture.clutter,
+        seed,
+    );
+    (furniture, clutter)
 }
 
 /// Random furniture (`cfg.furniture`) inside the plan's free space, clear of the walls and of

@@ -4,15 +4,10 @@ mod common;
 
 use common::*;
 use ogm::Cell;
-use rand::{Rng, SeedableRng};
-use rand_chacha::ChaCha8Rng;
-use sim::{Action, Param, Simulator, World};
+use sim::{Param, Simulator, World};
 
 fn walk(sim: &mut Simulator, steps: usize, seed: u64) {
-    let mut rng = ChaCha8Rng::seed_from_u64(seed);
-    for _ in 0..steps {
-        sim.step(Action::ALL[rng.random_range(0..3)]);
-    }
+    run_random(sim, steps, seed);
 }
 
 #[test]

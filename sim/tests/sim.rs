@@ -2,16 +2,7 @@ mod common;
 
 use common::*;
 use ogm::{Cell, Pose2, TrinaryGrid};
-use rand::{Rng, SeedableRng};
-use rand_chacha::ChaCha8Rng;
 use sim::{Action, Param, SimConfig, SimError, Simulator, World};
-
-fn run_random(sim: &mut Simulator, steps: usize, seed: u64) -> Vec<sim::StepResult> {
-    let mut rng = ChaCha8Rng::seed_from_u64(seed);
-    (0..steps)
-        .map(|_| sim.step(Action::ALL[rng.random_range(0..3)]))
-        .collect()
-}
 
 #[test]
 fn ranges_in_a_rectangular_room_match_analytic_distances() {

@@ -52,3 +52,12 @@ pub fn exact_config(x: f64, y: f64, yaw_deg: f64) -> SimConfig {
     c.start.yaw_deg = yaw_deg;
     c
 }
+
+/// Take `steps` uniformly random actions (seeded).
+pub fn run_random(sim: &mut sim::Simulator, steps: usize, seed: u64) -> Vec<sim::StepResult> {
+    use rand::{Rng, SeedableRng};
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+    (0..steps)
+        .map(|_| sim.step(sim::Action::ALL[rng.random_range(0..3)]))
+        .collect()
+}
