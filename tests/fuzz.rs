@@ -697,6 +697,20 @@ fn pointer<'a>(v: &'a mut serde_json::Value, path: &[String]) -> &'a mut serde_j
     })
 }
 
+/// A simulator config probe: load it, build the plan's world, take three steps.
+fn sim_probe(plan: houseexpo::Plan) -> Box<dyn Fn(&[u8]) -> Result<(), String>> {
+    Box::new(move |b| {
+        let t = std::str::from_utf8(b).map_err(err)?;
+        let cfg = sim::SimConfig::from_json(t, "probe.json").map_err(err)?;
+        let world = sim::World::from_plan(&plan, &cfg, 1).map_err(err)?;
+        let mut sim = sim::Simulator::new(world, &cfg, 1).map_err(err)?;
+        for a in sim::random_actions(3, 1) {
+            sim.step(a);
+        }
+        Ok(())
+    })
+}
+
 #[test]
 fn config_prober_runs_every_variant_without_panic_or_hang() {
     let plan = houseexpo::Plan::load(
@@ -713,22 +727,16 @@ fn config_prober_runs_every_variant_without_panic_or_hang() {
     let s = Arc::new(Scratch::new());
     let s1 = s.clone();
     let plan2 = plan.clone();
+    let plan3 = plan.clone();
     let sim_seed = read("configs/sim/gan-slam.json");
     let all = |seeds: Vec<u8>| config_variants(&seeds);
     let targets: Vec<Target> = vec![
+        ("probe_sim", all(sim_seed), sim_probe(plan.clone())),
         (
-            "probe_sim",
-            all(sim_seed),
-            Box::new(move |b| {
-                let t = std::str::from_utf8(b).map_err(err)?;
-                let cfg = sim::SimConfig::from_json(t, "probe.json").map_err(err)?;
-                let world = sim::World::from_plan(&plan, &cfg, 1).map_err(err)?;
-                let mut sim = sim::Simulator::new(world, &cfg, 1).map_err(err)?;
-                for a in sim::random_actions(3, 1) {
-                    sim.step(a);
-                }
-                Ok(())
-            }),
+            // The real-map look's keys: clutter, people, open doors.
+            "probe_sim_real",
+            all(read("configs/sim/gan-slam-real-local.json")),
+            sim_probe(plan3),
         ),
         (
             "probe_mapper",

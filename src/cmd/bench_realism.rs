@@ -43,8 +43,13 @@ const PAIRS: [Pair; 2] = [
 
 /// Simulator presets compared, with the frontier agent's step budget (about the same path
 /// length: 0.3 m steps for ours and the demo preset, 1 m for the gym's).
-const PRESETS: [(&str, &str, usize); 3] = [
+const PRESETS: [(&str, &str, usize); 4] = [
     ("ours (gan-slam.json)", "configs/sim/gan-slam.json", 900),
+    (
+        "ours, real-map look (gan-slam-real-local.json)",
+        "configs/sim/gan-slam-real-local.json",
+        900,
+    ),
     (
         "PseudoSLAM gym (pseudoslam-gym.json)",
         "configs/sim/pseudoslam-gym.json",
