@@ -201,12 +201,11 @@ fn fuzz(
 /// Panics are caught and counted; the hook is silenced while fuzzing, then restored.
 static HOOK: Mutex<()> = Mutex::new(());
 
+/// A parser under test: Ok, or the error it gave.
+type Probe = Box<dyn Fn(&[u8]) -> Result<(), String>>;
+
 /// A fuzz target: name, seed inputs, parser.
-type Target<'a> = (
-    &'a str,
-    Vec<Vec<u8>>,
-    Box<dyn Fn(&[u8]) -> Result<(), String>>,
-);
+type Target<'a> = (&'a str, Vec<Vec<u8>>, Probe);
 
 fn run_targets(targets: Vec<Target>) {
     let _guard = HOOK.lock().unwrap_or_else(|e| e.into_inner());
@@ -698,7 +697,7 @@ fn pointer<'a>(v: &'a mut serde_json::Value, path: &[String]) -> &'a mut serde_j
 }
 
 /// A simulator config probe: load it, build the plan's world, take three steps.
-fn sim_probe(plan: houseexpo::Plan) -> Box<dyn Fn(&[u8]) -> Result<(), String>> {
+fn sim_probe(plan: houseexpo::Plan) -> Probe {
     Box::new(move |b| {
         let t = std::str::from_utf8(b).map_err(err)?;
         let cfg = sim::SimConfig::from_json(t, "probe.json").map_err(err)?;

@@ -143,12 +143,15 @@ pub fn map_folder(
     )
 }
 
+/// Where each frame's cloud comes from: a file, a recording's message.
+pub type CloudSource<'a> = dyn FnMut(&Frame) -> Result<Vec<[f32; 3]>, PipelineError> + 'a;
+
 /// Runs the whole front end over `frames`, each cloud from `read` (a file, a recording's
 /// message). `on_scan(done, total)` reports progress.
 pub fn map_frames(
     frames: Vec<Frame>,
     cfg: &CloudMapConfig,
-    read: &mut dyn FnMut(&Frame) -> Result<Vec<[f32; 3]>, PipelineError>,
+    read: &mut CloudSource,
     on_scan: &mut dyn FnMut(usize, usize),
 ) -> Result<CloudRun, PipelineError> {
     let t0 = Instant::now();
