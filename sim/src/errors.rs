@@ -97,12 +97,12 @@ impl ErrorParams {
         };
         // Drawn last and only when on, so configs without them draw exactly as before.
         if gl.severity > 0.0 && !gl.doors.is_zero() {
-            p.open_doors = (gl.severity * gl.doors.draw(rng)).round() as usize;
+            p.open_doors = episode_count(gl.severity * gl.doors.draw(rng));
             p.door_width_m = gl.door_width_m;
         }
         let pe = &cfg.people;
         if pe.severity > 0.0 && !pe.count.is_zero() {
-            p.people = (pe.severity * pe.count.draw(rng)).round() as usize;
+            p.people = episode_count(pe.severity * pe.count.draw(rng));
             p.people_speed_mps = pe.speed_mps.draw(rng);
             p.people_radius_m = pe.radius_m;
         }
@@ -184,6 +184,14 @@ impl ErrorParams {
         }
         Some((r, hit))
     }
+}
+
+/// Most open doors or people in one episode, whatever the severity.
+pub const MAX_EPISODE_COUNT: f64 = 100.0;
+
+/// A drawn count × severity, rounded and capped at [`MAX_EPISODE_COUNT`] (NaN: none).
+fn episode_count(v: f64) -> usize {
+    v.round().clamp(0.0, MAX_EPISODE_COUNT) as usize
 }
 
 fn is_zero(v: &f64) -> bool {

@@ -101,8 +101,12 @@ fn walking_people_leave_trails_in_the_erroneous_map_only() {
     let trail = inner(&sim.observed_map());
     assert!(trail >= 5, "{trail} trail cells");
     assert_eq!(inner(&sim.error_free_map()), 0);
-    let again = Simulator::new(world, &cfg, 3).unwrap();
+    let again = Simulator::new(world.clone(), &cfg, 3).unwrap();
     assert_eq!(again.walkers(), &walkers[..]);
+    // A huge severity is capped, never an allocation of its size.
+    cfg.errors.people.severity = 1e30;
+    let capped = Simulator::new(world, &cfg, 3).unwrap();
+    assert_eq!(capped.error_params().people, 100);
 }
 
 #[test]
