@@ -9,7 +9,7 @@ use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
 use crate::segments::{Segment, SegmentIndex};
-use crate::world::fill_polygon;
+use crate::world::{add_obstacle, fill_polygon};
 
 /// How much clutter of each kind a world gets (numbers per world, placed where they fit).
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
@@ -91,28 +91,11 @@ impl Placer<'_> {
         }
     }
 
-    /// Add a closed polygon (world metres) as an obstacle.
+    /// Add a closed polygon (world metres) as an obstacle, and mark it taken.
     fn add(&mut self, poly: &[[f64; 2]]) {
-        let res = self.meta.resolution;
-        let cells: Vec<[f64; 2]> = poly
-            .iter()
-            .map(|v| {
-                [
-                    (v[0] - self.meta.origin.x) / res - 0.5,
-                    (v[1] - self.meta.origin.y) / res - 0.5,
-                ]
-            })
-            .collect();
+        let cells = add_obstacle(self.meta, poly, self.occupied, self.segments);
         let (w, h) = (self.meta.width, self.meta.height);
-        fill_polygon(&cells, w, h, false, self.occupied, true);
         fill_polygon(&cells, w, h, false, &mut self.taken, true);
-        for i in 0..poly.len() {
-            self.segments.push(Segment {
-                a: poly[i],
-                b: poly[(i + 1) % poly.len()],
-                wall: false,
-            });
-        }
     }
 
     /// Legs at the corners of a `w` × `h` rectangle centred at `c`, turned by `theta`, if the

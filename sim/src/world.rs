@@ -601,26 +601,40 @@ fn place_furniture(
             }
         }
         for poly in &furniture {
-            let cells: Vec<[f64; 2]> = poly
-                .iter()
-                .map(|v| {
-                    [
-                        (v[0] - meta.origin.x) / res - 0.5,
-                        (v[1] - meta.origin.y) / res - 0.5,
-                    ]
-                })
-                .collect();
-            fill_polygon(&cells, meta.width, meta.height, false, occupied, true);
-            for i in 0..poly.len() {
-                segments.push(Segment {
-                    a: poly[i],
-                    b: poly[(i + 1) % poly.len()],
-                    wall: false,
-                });
-            }
+            add_obstacle(meta, poly, occupied, segments);
         }
     }
     furniture
+}
+
+/// Add a closed polygon (world metres) as an obstacle: its cells into `occupied` (those whose
+/// centre is inside), its outline to `segments` (not walls). Returns the polygon in cell-centre
+/// coordinates, for callers that mark it elsewhere too.
+pub(crate) fn add_obstacle(
+    meta: &GridMeta,
+    poly: &[[f64; 2]],
+    occupied: &mut [bool],
+    segments: &mut Vec<Segment>,
+) -> Vec<[f64; 2]> {
+    let res = meta.resolution;
+    let cells: Vec<[f64; 2]> = poly
+        .iter()
+        .map(|v| {
+            [
+                (v[0] - meta.origin.x) / res - 0.5,
+                (v[1] - meta.origin.y) / res - 0.5,
+            ]
+        })
+        .collect();
+    fill_polygon(&cells, meta.width, meta.height, false, occupied, true);
+    for i in 0..poly.len() {
+        segments.push(Segment {
+            a: poly[i],
+            b: poly[(i + 1) % poly.len()],
+            wall: false,
+        });
+    }
+    cells
 }
 
 fn check_size(plan: &Plan, cfg: &SimConfig, w: f64, h: f64) -> Result<(), SimError> {

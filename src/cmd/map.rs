@@ -118,13 +118,21 @@ struct Input {
     summary: Option<serde_json::Value>,
 }
 
-fn read_input(args: &Args) -> anyhow::Result<Input> {
+/// What `--log` holds: a CARMEN log, a recording's scans, or 3-D clouds (a folder of cloud
+/// files, or a recording's PointCloud2 messages). A recording is read once here.
+enum Source {
+    Carmen,
+    Scans(slam::Recording),
+    CloudFolder,
+    CloudRecording(slam::recording::CloudRecording),
+}
+
+fn source(args: &Args) -> anyhow::Result<Source> {
     if !slam::recording::is_recording(&args.log) {
-        let log = slam::read_log(&args.log, &ReadOptions::default())?;
-        return Ok(Input {
-            scans: log.scans,
-            base_from_laser: ogm::Pose2::default(),
-            summary: None,
+        return Ok(if args.log.is_dir() {
+            Source::CloudFolder
+        } else {
+            Source::Carmen
         });
     }
     let opts = RecordingOptions {
@@ -133,7 +141,24 @@ fn read_input(args: &Args) -> anyhow::Result<Input> {
         odom_frame: args.odom_frame.clone(),
         base_frame: args.base_frame.clone(),
     };
-    let rec = slam::read_recording(&args.log, &opts)?;
+    Ok(
+        match slam::recording::read_mappable(&args.log, &opts, args.cloud_topic.as_deref())? {
+            slam::recording::Mappable::Scans(r) => Source::Scans(r),
+            slam::recording::Mappable::Clouds(c) => Source::CloudRecording(c),
+        },
+    )
+}
+
+/// The scans of a CARMEN log (`rec` None) or of a recording.
+fn read_input(args: &Args, rec: Option<slam::Recording>) -> anyhow::Result<Input> {
+    let Some(rec) = rec else {
+        let log = slam::read_log(&args.log, &ReadOptions::default())?;
+        return Ok(Input {
+            scans: log.scans,
+            base_from_laser: ogm::Pose2::default(),
+            summary: None,
+        });
+    };
     for w in &rec.warnings {
         eprintln!("warning: {}: {w}", args.log.display());
     }
@@ -265,18 +290,18 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         anyhow::ensure!(p.is_file(), "{}: no such file", p.display());
     }
     let _out = crate::cmd::claim_out(&args.out, "map", args.force)?;
-    let recording = slam::recording::is_recording(&args.log);
-    if args.log.is_dir() && !recording
-        || recording && slam::recording::maps_clouds(&args.log, args.cloud_topic.as_deref())?
-    {
-        return map_clouds(&args);
-    }
+    let recording = match source(&args)? {
+        Source::CloudFolder => return map_clouds(&args, None),
+        Source::CloudRecording(c) => return map_clouds(&args, Some(c)),
+        Source::Scans(r) => Some(r),
+        Source::Carmen => None,
+    };
     let cfg = MapperConfig::load(&args.config)?;
     let mut noise = cfg.odometry_noise;
     if let Some(s) = args.noise_seed {
         noise.seed = s;
     }
-    let input = read_input(&args)?;
+    let input = read_input(&args, recording)?;
     let mut scans = input.scans;
     if let Some(n) = args.limit {
         scans.truncate(n);
@@ -431,9 +456,13 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     write_vector(&args)
 }
 
-/// A folder of 3-D point clouds: the lidar3d front end (DLO odometry → LaserScans) into the same
-/// 2-D mapper (the README). Without `--config` the 3-D preset is used.
-fn map_clouds(args: &Args) -> anyhow::Result<()> {
+/// 3-D point clouds (a folder of cloud files, or a recording's PointCloud2 messages): the lidar3d
+/// front end (DLO odometry → LaserScans) into the same 2-D mapper (the README). Without
+/// `--config` the 3-D preset is used.
+fn map_clouds(
+    args: &Args,
+    recording: Option<slam::recording::CloudRecording>,
+) -> anyhow::Result<()> {
     use slam::lidar3d::pipeline;
     let config = if args.config == Path::new("configs/slam/carmen.json") {
         PathBuf::from("configs/slam/vlp16.json")
@@ -446,8 +475,7 @@ fn map_clouds(args: &Args) -> anyhow::Result<()> {
         pb.set_length(n as u64);
         pb.set_position(i as u64);
     };
-    let run = if slam::recording::is_recording(&args.log) {
-        let rec = slam::recording::read_cloud_recording(&args.log, args.cloud_topic.as_deref())?;
+    let run = if let Some(rec) = recording {
         for w in &rec.warnings {
             eprintln!("warning: {w}");
         }

@@ -3,7 +3,7 @@
 use std::path::{Path, PathBuf};
 
 use super::{
-    Context, Format, LASER_SCAN, POINT_CLOUD2, RecordingError, TopicInfo, check_monotonic, decode,
+    Context, Format, POINT_CLOUD2, RecordingError, TopicInfo, check_monotonic, decode,
     read_container_of,
 };
 
@@ -22,17 +22,6 @@ pub struct CloudRecording {
     pub warnings: Vec<String>,
 }
 
-/// Does `ganslam map` take this recording's point clouds: a `--cloud-topic` is given, or it has
-/// a PointCloud2 topic and no LaserScan one?
-pub fn maps_clouds(path: &Path, cloud_topic: Option<&str>) -> Result<bool, RecordingError> {
-    if cloud_topic.is_some() {
-        return Ok(true);
-    }
-    let (_, c) = read_container_of(path, &|_| false)?;
-    let has = |ty: &str| c.topics.iter().any(|t| t.msg_type == ty);
-    Ok(!has(LASER_SCAN) && has(POINT_CLOUD2))
-}
-
 /// Read the clouds of `topic` (default: the only PointCloud2 topic).
 pub fn read_cloud_recording(
     path: &Path,
@@ -47,24 +36,8 @@ pub fn read_cloud_recording(
         Some(t) => cx.require(t, POINT_CLOUD2, "--cloud-topic")?,
         None => match cx.of_type(POINT_CLOUD2).as_slice() {
             [one] => one.to_string(),
-            [] => {
-                return Err(RecordingError::Format {
-                    path: path.to_path_buf(),
-                    message: format!(
-                        "no {POINT_CLOUD2} topic; the recording has {}",
-                        cx.listing()
-                    ),
-                });
-            }
-            many => {
-                return Err(RecordingError::Format {
-                    path: path.to_path_buf(),
-                    message: format!(
-                        "several {POINT_CLOUD2} topics ({}): choose one with --cloud-topic",
-                        many.join(", ")
-                    ),
-                });
-            }
+            [] => return Err(cx.no_topic(POINT_CLOUD2, "")),
+            many => return Err(cx.several_topics(POINT_CLOUD2, many, "--cloud-topic")),
         },
     };
     let mut messages: Vec<_> = container

@@ -22,7 +22,7 @@ use nalgebra::Isometry3;
 use ogm::Pose2;
 
 use crate::LaserScan;
-pub use clouds::{CloudRecording, maps_clouds, read_cloud_recording};
+pub use clouds::{CloudRecording, read_cloud_recording};
 pub use decode::{Header, LaserScanMsg, OdometryMsg, PointCloudMsg, TransformMsg, Wire};
 pub use tf::{TfBuffer, planar};
 
@@ -254,6 +254,42 @@ fn read_container_of(
 /// frame defaults to the odometry's `child_frame_id`.
 pub fn read_recording(path: &Path, opts: &RecordingOptions) -> Result<Recording, RecordingError> {
     let (format, container) = read_container(path)?;
+    recording_from(path, format, container, opts)
+}
+
+/// What a recording gives the mapper: laser scans with odometry, or point clouds.
+#[derive(Clone, Debug)]
+pub enum Mappable {
+    Scans(Recording),
+    Clouds(CloudRecording),
+}
+
+/// Read a recording for `ganslam map`: its point clouds when `cloud_topic` is given or when it
+/// has a PointCloud2 topic and no LaserScan one ([`read_cloud_recording`]), else its scans
+/// ([`read_recording`]). A scan recording is read once.
+pub fn read_mappable(
+    path: &Path,
+    opts: &RecordingOptions,
+    cloud_topic: Option<&str>,
+) -> Result<Mappable, RecordingError> {
+    if cloud_topic.is_some() {
+        return read_cloud_recording(path, cloud_topic).map(Mappable::Clouds);
+    }
+    let (format, container) = read_container(path)?;
+    let has = |ty: &str| container.topics.iter().any(|t| t.msg_type == ty);
+    if !has(LASER_SCAN) && has(POINT_CLOUD2) {
+        return read_cloud_recording(path, None).map(Mappable::Clouds);
+    }
+    recording_from(path, format, container, opts).map(Mappable::Scans)
+}
+
+/// [`read_recording`] on a container already read.
+fn recording_from(
+    path: &Path,
+    format: Format,
+    container: Container,
+    opts: &RecordingOptions,
+) -> Result<Recording, RecordingError> {
     let cx = Context {
         path,
         topics: &container.topics,
@@ -547,22 +583,32 @@ impl Context<'_> {
                         clouds.join(", ")
                     )
                 };
-                Err(RecordingError::Format {
-                    path: self.path.to_path_buf(),
-                    message: format!(
-                        "no {LASER_SCAN} topic to map{note}; the recording has {}",
-                        self.listing()
-                    ),
-                })
+                Err(self.no_topic(LASER_SCAN, &note))
             }
             many if many.contains(&"/scan") => Ok("/scan".into()),
-            many => Err(RecordingError::Format {
-                path: self.path.to_path_buf(),
-                message: format!(
-                    "several {LASER_SCAN} topics ({}): choose one with --scan-topic",
-                    many.join(", ")
-                ),
-            }),
+            many => Err(self.several_topics(LASER_SCAN, many, "--scan-topic")),
+        }
+    }
+
+    /// No topic of type `ty` (`note` says why that matters, or is empty).
+    fn no_topic(&self, ty: &str, note: &str) -> RecordingError {
+        RecordingError::Format {
+            path: self.path.to_path_buf(),
+            message: format!(
+                "no {ty} topic to map{note}; the recording has {}",
+                self.listing()
+            ),
+        }
+    }
+
+    /// Several topics of type `ty` and no `flag` to choose one.
+    fn several_topics(&self, ty: &str, many: &[&str], flag: &str) -> RecordingError {
+        RecordingError::Format {
+            path: self.path.to_path_buf(),
+            message: format!(
+                "several {ty} topics ({}): choose one with {flag}",
+                many.join(", ")
+            ),
         }
     }
 
