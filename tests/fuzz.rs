@@ -168,6 +168,7 @@ fn fuzz(
         case_no.store(case, Ordering::Relaxed);
         started.store(epoch.elapsed().as_millis().max(1) as u64, Ordering::Relaxed);
         let t = Instant::now();
+        dump_case(target, "last", &input);
         let r = catch_unwind(AssertUnwindSafe(|| parse(&input)));
         fig.slowest_ms = fig.slowest_ms.max(t.elapsed().as_secs_f64() * 1e3);
         started.store(0, Ordering::Relaxed);
@@ -176,6 +177,7 @@ fn fuzz(
             Ok(Ok(())) => fig.ok += 1,
             Ok(Err(_)) => fig.errors += 1,
             Err(p) => {
+                dump_case(target, case, &input);
                 let msg = p
                     .downcast_ref::<String>()
                     .cloned()
@@ -196,6 +198,17 @@ fn fuzz(
         fig.slowest_ms
     );
     fig
+}
+
+/// With `GANSLAM_FUZZ_DUMP=DIR`, every case's input is written to `DIR/TARGET-last.bin` before
+/// it runs (an abort leaves it there) and a panicking one to `DIR/TARGET-CASE.bin`, so it can be
+/// replayed through the command line with a backtrace.
+fn dump_case(target: &str, case: impl std::fmt::Display, input: &[u8]) {
+    if let Some(dir) = std::env::var_os("GANSLAM_FUZZ_DUMP") {
+        let dir = PathBuf::from(dir);
+        let _ = std::fs::create_dir_all(&dir);
+        let _ = std::fs::write(dir.join(format!("{target}-{case}.bin")), input);
+    }
 }
 
 /// Panics are caught and counted; the hook is silenced while fuzzing, then restored.
@@ -448,6 +461,29 @@ fn fuzz_laser_logs_clouds_and_trajectories() {
             }),
         ),
     ]);
+}
+
+/// The ROS readers (ROS 1 bag, MCAP, rosbag2 `.db3`) through `map`'s entry point, on the
+/// bundled cuts of real recordings; the format is found from the content, as `map` does.
+#[test]
+fn fuzz_ros_recordings() {
+    let s = Arc::new(Scratch::new());
+    let ros = "slam/tests/data/ros";
+    run_targets(vec![(
+        "ros_recording",
+        vec![
+            read(format!("{ros}/neato_cut.bag")),
+            read(format!("{ros}/turtlebot4_cut.mcap")),
+            read(format!("{ros}/turtlebot4_cut/turtlebot4_cut.db3")),
+        ],
+        Box::new(move |b| {
+            let p = s.put("case.recording", b);
+            let opts = slam::RecordingOptions::default();
+            slam::recording::read_mappable(&p, &opts, None)
+                .map(drop)
+                .map_err(err)
+        }),
+    )]);
 }
 
 #[test]

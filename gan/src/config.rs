@@ -145,6 +145,12 @@ pub struct GanConfig {
     /// observed free cells (cut rays, walls seen through) and of added walls; removed observed
     /// walls weigh `paired_wall_weight`, filled free cells 1.
     pub paired_change_weight: f64,
+    /// With `paired_target: "registered"`: how far (cells) drift may move a wall. A wall
+    /// beyond `paired_margin` but within this reach of a true wall, with no registered copy
+    /// of it this near, stays a wall in the target (the map cannot tell where it belongs);
+    /// beside a registered copy it is a ghost and goes. 0 (the default): every wall beyond
+    /// `paired_margin` goes.
+    pub paired_drift_reach: usize,
     /// Train only on erroneous maps with at least this fraction of known cells (native tiles
     /// of a partly explored plan are often all unknown; 0 = keep all).
     pub min_known: f64,
@@ -195,6 +201,7 @@ impl Default for GanConfig {
             paired_target: PairedMode::Truth,
             paired_margin: 6,
             paired_change_weight: 1.0,
+            paired_drift_reach: 0,
             min_known: 0.0,
             nce_idt: true,
             lr: 2e-4,
@@ -292,6 +299,18 @@ impl GanConfig {
         }
         if !(self.paired_wall_weight > 0.0 && self.paired_wall_weight.is_finite()) {
             return Err("paired_wall_weight: must be a finite number > 0".into());
+        }
+        for (key, v) in [
+            ("paired_radius", self.paired_radius),
+            ("paired_margin", self.paired_margin),
+            ("paired_drift_reach", self.paired_drift_reach),
+        ] {
+            if v > self.model.size {
+                return Err(format!(
+                    "{key}: {v} cells is more than the tile (model.size {})",
+                    self.model.size
+                ));
+            }
         }
         if !(self.paired_change_weight > 0.0 && self.paired_change_weight.is_finite()) {
             return Err("paired_change_weight: must be a finite number > 0".into());

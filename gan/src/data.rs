@@ -382,6 +382,20 @@ pub fn paired_target(
     weighted(target, size, wall_weight, tolerance)
 }
 
+/// The parameters of [`registered_target`] (the `paired_*` keys of the training config).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Registered {
+    /// Cells (Chebyshev) around the observed cells where holes and walls are asked for.
+    pub radius: usize,
+    /// How far an observed wall may lie from a true wall and still count as that wall.
+    pub margin: usize,
+    pub wall_weight: f32,
+    pub tolerance: usize,
+    pub change_weight: f32,
+    /// How far drift may move a wall (cells); 0 = every wall beyond `margin` is removed.
+    pub drift_reach: usize,
+}
+
 /// The supervised target of an erroneous map `a` in its own frame: `a` with only the
 /// corrections the truth makes unambiguous despite the drift, which moves whole walls by
 /// cells and which no per-cell comparison with the truth can undo (a net trained towards the
@@ -393,8 +407,13 @@ pub fn paired_target(
 ///   or a ghost, and becomes free inside the plan (unknown outside it);
 /// * a free cell of `a` stays free inside the plan, and is unknown outside it (rays that left
 ///   the building through glass or a doorway);
-/// * a true wall with no wall of `a` within `margin` is asked for where `a` is free or within
-///   `radius` of an observed cell (a wall seen through, or missed by, the laser);
+/// * with `drift_reach` > `margin`, a wall drift moved farther than `margin` stays a wall
+///   when no registered copy of it (a wall of `a` on a true wall) lies within `drift_reach`:
+///   the map cannot tell where it belongs, so asking for its removal teaches the net to drop
+///   late walls; beside a registered copy it is a ghost and goes ([`lone_drifted_walls`]);
+/// * a true wall with no wall of `a` within `margin` (nor a kept drifted wall within
+///   `drift_reach`) is asked for where `a` is free or within `radius` of an observed cell (a
+///   wall seen through, or missed by, the laser);
 /// * an unknown cell of `a` within `radius` of an observed cell takes the truth if free (holes
 ///   and the ragged rim of the observed area); everything else stays unknown.
 ///
@@ -402,38 +421,38 @@ pub fn paired_target(
 /// cells (cut rays, walls seen through) and on added walls: they are a fraction of a percent
 /// of a tile, and at weight 1 keeping the input everywhere is nearly as cheap as learning them.
 /// A removed observed wall (furniture, ghost) weighs `wall_weight`, as a kept one does without
-/// a tolerance: weighted up, the L1 optimum drops every wall whose fate is uncertain. Filled free holes and rims keep
-/// weight 1: weighted up, they teach the net to paint free space over everything near what was
-/// observed.
-#[allow(clippy::too_many_arguments)]
-pub fn registered_target(
-    a: &[f32],
-    truth: &[f32],
-    size: usize,
-    radius: usize,
-    margin: usize,
-    wall_weight: f32,
-    tolerance: usize,
-    change_weight: f32,
-) -> PairedTarget {
+/// a tolerance: weighted up, the L1 optimum drops every wall whose fate is uncertain. Filled
+/// free holes and rims keep weight 1: weighted up, they teach the net to paint free space over
+/// everything near what was observed.
+pub fn registered_target(a: &[f32], truth: &[f32], size: usize, p: &Registered) -> PairedTarget {
     let ca: Vec<Cell> = a.iter().map(|&v| Cell::from_tensor(v)).collect();
     let cb: Vec<Cell> = truth.iter().map(|&v| Cell::from_tensor(v)).collect();
     let mask = |c: &[Cell], f: &dyn Fn(Cell) -> bool| c.iter().map(|&v| f(v)).collect::<Vec<_>>();
+    let dilate = |m: &[bool], r: usize| dilate_mask(m, size, size, r);
     let known = mask(&ca, &|c| c != Cell::Unknown);
-    let near_obs = dilate_mask(&known, size, size, radius);
-    let near_wall = dilate_mask(&mask(&cb, &|c| c == Cell::Occupied), size, size, margin);
-    let plan = dilate_mask(&mask(&cb, &|c| c != Cell::Unknown), size, size, margin);
-    let input_wall_near = dilate_mask(&mask(&ca, &|c| c == Cell::Occupied), size, size, margin);
+    let near_obs = dilate(&known, p.radius);
+    let true_walls = mask(&cb, &|c| c == Cell::Occupied);
+    let near_wall = dilate(&true_walls, p.margin);
+    let plan = dilate(&mask(&cb, &|c| c != Cell::Unknown), p.margin);
+    let input_walls = mask(&ca, &|c| c == Cell::Occupied);
+    let lone = lone_drifted_walls(&input_walls, &true_walls, &near_wall, size, p);
+    let near_lone = dilate(&lone, p.drift_reach);
+    let input_wall_near: Vec<bool> = dilate(&input_walls, p.margin)
+        .iter()
+        .zip(&near_lone)
+        .map(|(&a, &l)| a || l)
+        .collect();
     let target = (0..ca.len())
         .map(|i| {
             let cell = match (ca[i], cb[i]) {
-                (Cell::Occupied, _) if near_wall[i] => Cell::Occupied,
+                (Cell::Occupied, _) if near_wall[i] || lone[i] => Cell::Occupied,
                 (Cell::Occupied, Cell::Free) if plan[i] => Cell::Free,
                 (Cell::Occupied, _) => Cell::Unknown,
                 (Cell::Free, Cell::Occupied) if !input_wall_near[i] => Cell::Occupied,
                 (Cell::Free, _) if plan[i] => Cell::Free,
                 (Cell::Free, _) => Cell::Unknown,
-                (Cell::Unknown, Cell::Free) if near_obs[i] => Cell::Free,
+                // Not behind a kept drifted wall: its true place is the truth's, not the map's.
+                (Cell::Unknown, Cell::Free) if near_obs[i] && !near_lone[i] => Cell::Free,
                 (Cell::Unknown, Cell::Occupied) if near_obs[i] && !input_wall_near[i] => {
                     Cell::Occupied
                 }
@@ -442,18 +461,46 @@ pub fn registered_target(
             cell.to_tensor()
         })
         .collect();
-    let mut p = weighted(target, size, wall_weight, tolerance);
-    for ((w, &t), &c) in p.weight.iter_mut().zip(&p.target).zip(&ca) {
+    let mut out = weighted(target, size, p.wall_weight, p.tolerance);
+    for ((w, &t), &c) in out.weight.iter_mut().zip(&out.target).zip(&ca) {
         let t = Cell::from_tensor(t);
         if c == Cell::Occupied && t != Cell::Occupied {
             // Removing an observed wall weighs as much as keeping one, so the L1 optimum keeps
             // a wall unless similar walls are mostly removed (weighted up, walls erode).
-            *w = wall_weight;
+            *w = p.wall_weight;
         } else if t != c && (c != Cell::Unknown || t == Cell::Occupied) {
-            *w *= change_weight;
+            *w *= p.change_weight;
         }
     }
-    p
+    out
+}
+
+/// The walls of a map that drift moved off their true place with nothing in the map to tell:
+/// walls of the map farther than `margin` from a true wall but within `drift_reach` of one,
+/// with no wall of the map that sits on a true wall (its registered copy) within
+/// `drift_reach`. Where a registered copy is near, the drifted wall is a ghost of it; where
+/// none is, the map holds no evidence of where the wall belongs (none with `drift_reach` 0).
+fn lone_drifted_walls(
+    input_walls: &[bool],
+    true_walls: &[bool],
+    near_wall: &[bool],
+    size: usize,
+    p: &Registered,
+) -> Vec<bool> {
+    if p.drift_reach <= p.margin {
+        return vec![false; input_walls.len()];
+    }
+    let dilate = |m: &[bool]| dilate_mask(m, size, size, p.drift_reach);
+    let within_reach = dilate(true_walls);
+    let registered: Vec<bool> = input_walls
+        .iter()
+        .zip(near_wall)
+        .map(|(&a, &n)| a && n)
+        .collect();
+    let copy_near = dilate(&registered);
+    (0..input_walls.len())
+        .map(|i| input_walls[i] && !near_wall[i] && within_reach[i] && !copy_near[i])
+        .collect()
 }
 
 /// Loss weights and wall indicators of a target ([`paired_target`]).
@@ -651,7 +698,15 @@ mod paired_tests {
         }
         a[at(5, 5)] = -1.0;
         a[at(17, 3)] = -1.0;
-        let p = registered_target(&a, &truth, s, 1, 2, 3.0, 0, 1.0);
+        let params = Registered {
+            radius: 1,
+            margin: 2,
+            wall_weight: 3.0,
+            tolerance: 0,
+            change_weight: 1.0,
+            drift_reach: 0,
+        };
+        let p = registered_target(&a, &truth, s, &params);
         let t = |x, y| Cell::from_tensor(p.target[at(x, y)]);
         use Cell::{Free, Occupied, Unknown};
         assert_eq!(
@@ -689,7 +744,15 @@ mod paired_tests {
         assert_eq!(p.weight[at(4, 10)], 1.0);
         // Corrections can weigh more: a cut ray and added walls, not a removed or kept wall
         // or a filled hole.
-        let q = registered_target(&a, &truth, s, 1, 2, 3.0, 0, 5.0);
+        let q = registered_target(
+            &a,
+            &truth,
+            s,
+            &Registered {
+                change_weight: 5.0,
+                ..params
+            },
+        );
         assert_eq!(q.weight[at(5, 5)], 3.0);
         assert_eq!(q.weight[at(16, 12)], 5.0);
         assert_eq!(q.weight[at(13, 14)], 15.0);
@@ -701,6 +764,82 @@ mod paired_tests {
         // 7 kept drifted cells and rows 11..=18 of the true wall (rows 9 and 10 are within 2
         // cells of the observed wall's end at (11, 8)).
         assert_eq!(walls, 7.0 + 8.0);
+    }
+
+    #[test]
+    fn registered_target_keeps_a_lone_drifted_wall_and_removes_a_ghost() {
+        // 24×24. Truth: free for x ≤ 15, a wall column at x = 16, outside the plan beyond.
+        let s = 24;
+        let at = |x: usize, y: usize| y * s + x;
+        let truth: Vec<f32> = (0..s * s)
+            .map(|i| match i % s {
+                0..=15 => 1.0,
+                16 => -1.0,
+                _ => 0.0,
+            })
+            .collect();
+        // Rows 2..=8 saw the wall twice: on its place, and 4 cells off (a ghost). Rows
+        // 12..=20 saw it only 4 cells off, as drift put it. Furniture at (3, 5).
+        let mut a = vec![0.0f32; s * s];
+        for y in 2..=20 {
+            for x in 2..=11 {
+                a[at(x, y)] = 1.0;
+            }
+            a[at(12, y)] = -1.0;
+            if y <= 8 {
+                for x in 13..=15 {
+                    a[at(x, y)] = 1.0;
+                }
+                a[at(16, y)] = -1.0;
+            }
+        }
+        a[at(3, 5)] = -1.0;
+        let strict = Registered {
+            radius: 4,
+            margin: 2,
+            wall_weight: 3.0,
+            tolerance: 0,
+            change_weight: 1.0,
+            drift_reach: 0,
+        };
+        let drift = Registered {
+            drift_reach: 6,
+            ..strict
+        };
+        use Cell::{Free, Occupied, Unknown};
+        let p = registered_target(&a, &truth, s, &strict);
+        let q = registered_target(&a, &truth, s, &drift);
+        let t = |p: &PairedTarget, x, y| Cell::from_tensor(p.target[at(x, y)]);
+        for y in [3, 5, 8] {
+            assert_eq!(
+                (t(&p, 12, y), t(&q, 12, y)),
+                (Free, Free),
+                "a ghost goes, row {y}"
+            );
+            assert_eq!((t(&p, 16, y), t(&q, 16, y)), (Occupied, Occupied));
+        }
+        for y in [16, 18, 20] {
+            assert_eq!(
+                t(&p, 12, y),
+                Free,
+                "without a drift reach the lone wall goes"
+            );
+            assert_eq!(t(&p, 16, y), Occupied, "and the true one is asked for");
+            assert_eq!(
+                t(&q, 12, y),
+                Occupied,
+                "with it the lone wall stays, row {y}"
+            );
+            assert_eq!(
+                (t(&q, 14, y), t(&q, 16, y)),
+                (Unknown, Unknown),
+                "nothing behind it"
+            );
+        }
+        // Within the reach of the registered copy's end the lone wall counts as its ghost.
+        assert_eq!(t(&q, 12, 12), Free);
+        assert_eq!(t(&q, 3, 5), Free, "furniture beyond the reach still goes");
+        assert_eq!(q.weight[at(12, 18)], 3.0);
     }
 
     #[test]

@@ -28,8 +28,8 @@ use serde::{Deserialize, Serialize};
 
 use crate::config::{GanConfig, ModelConfig, PairedMode, QsMode};
 use crate::data::{
-    Dataset, MapImage, MapScore, PairedTarget, encode_png, flip, known_fraction, paired_target,
-    registered_target, score,
+    Dataset, MapImage, MapScore, PairedTarget, Registered, encode_png, flip, known_fraction,
+    paired_target, registered_target, score,
 };
 use crate::nce::{Anchors, PatchSampleF, patch_nce_loss, qs_attention, sample_patch_ids};
 use crate::nets::{Discriminator, Generator};
@@ -269,11 +269,14 @@ impl Trainer {
                         &a,
                         &truth.data,
                         s,
-                        r,
-                        self.cfg.paired_margin,
-                        w,
-                        tol,
-                        self.cfg.paired_change_weight as f32,
+                        &Registered {
+                            radius: r,
+                            margin: self.cfg.paired_margin,
+                            wall_weight: w,
+                            tolerance: tol,
+                            change_weight: self.cfg.paired_change_weight as f32,
+                            drift_reach: self.cfg.paired_drift_reach,
+                        },
                     ),
                 })
             }

@@ -16,7 +16,22 @@
 //! let grid = result.render(&config);     // LogOddsGrid re-rendered from optimised poses
 //! ```
 //! The odometry guess only needs to be consistent between scans (its increments are used).
-//! Lower level: [`Submap`], [`matcher`], [`bnb`] and [`PoseGraph`] are public.
+//!
+//! # Modules
+//! * [`carmen`]: CARMEN laser logs (FLASER/RAWLASER/ODOM) into [`LaserScan`]s.
+//! * [`recording`]: ROS 1 bags, rosbag2 `.db3` and MCAP: LaserScan, Odometry, TF, PointCloud2.
+//! * [`lidar3d`]: 3-D clouds (KITTI, PLY, PCD), filters, GICP odometry, clouds to 2-D scans.
+//! * [`mapper`]: the 2-D mapper ([`Mapper2d`]): motion filter, local matching, submaps, loop search.
+//! * [`matcher`]: correlative search and Gauss–Newton refinement of a scan on a grid.
+//! * [`bnb`]: branch-and-bound loop-closure search on precomputed grids.
+//! * [`submap`]: a submap's log-odds grid and its probability view.
+//! * [`posegraph`]: the sparse SE(2) pose graph and its robust optimisation.
+//! * [`bundle`]: global scan-to-map refinement after the pose graph.
+//! * [`odometry`]: seeded odometry noise models (Thrun's, and the benchmark's per-step one).
+//! * [`trajectory`]: timed poses, TUM/CSV reading and writing.
+//! * [`metrics`]: Kümmerle relation errors, ATE, a map against its truth.
+//! * [`benchmark`]: a corrected log mapped from seeded noisy odometry and scored.
+//! * [`cleaning`]: the cleaning stage's thread around any [`MapCleaner`] (the binary's is the GAN).
 
 pub mod benchmark;
 pub mod bnb;
@@ -35,7 +50,7 @@ pub mod submap;
 pub mod trajectory;
 
 pub use carmen::{CarmenLog, LaserScan, ReadOptions, read_log};
-pub use cleaning::BackgroundCleaner;
+pub use cleaning::{BackgroundCleaner, MapCleaner};
 pub use file_error::FileError;
 pub use mapper::{Mapper2d, MapperConfig, MapperStats};
 pub use odometry::{NoiseModel, OdometryNoise};

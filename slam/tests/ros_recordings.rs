@@ -418,6 +418,67 @@ fn truncated_recordings_map_what_they_hold() {
     }
 }
 
+/// The byte offsets of the top-level chunk records of an MCAP file.
+fn mcap_chunks(b: &[u8]) -> Vec<usize> {
+    let (mut at, mut chunks) = (8, Vec::new());
+    while at + 9 <= b.len() {
+        let len = u64::from_le_bytes(b[at + 1..at + 9].try_into().unwrap()) as usize;
+        if b[at] == 0x06 {
+            chunks.push(at);
+        }
+        at += 9 + len;
+    }
+    chunks
+}
+
+#[test]
+fn an_mcap_chunk_claiming_a_huge_size_ends_the_read_there() {
+    // The `mcap` crate allocates a chunk's claimed uncompressed size before checking it: the
+    // fuzzer's capacity overflow (u64::MAX) and an allocation abort (1 TiB).
+    let src = fixture("turtlebot4_cut.mcap");
+    let full = read_recording(&src, &RecordingOptions::default()).unwrap();
+    let bytes = std::fs::read(&src).unwrap();
+    let chunks = mcap_chunks(&bytes);
+    assert_eq!(chunks.len(), 7);
+    let dir = tempfile::tempdir().unwrap();
+    for claim in [u64::MAX, 1 << 40] {
+        let mut b = bytes.clone();
+        let size_at = chunks[4] + 9 + 16;
+        b[size_at..size_at + 8].copy_from_slice(&claim.to_le_bytes());
+        let p = dir.path().join("damaged.mcap");
+        std::fs::write(&p, &b).unwrap();
+        let rec = read_recording(&p, &RecordingOptions::default()).unwrap();
+        assert!(
+            !rec.scans.is_empty() && rec.scans.len() < full.scans.len(),
+            "{} of {}",
+            rec.scans.len(),
+            full.scans.len()
+        );
+        assert_eq!(rec.scans[0], full.scans[0]);
+        let w = rec.warnings.join("; ");
+        assert!(
+            w.contains(&format!("claims {claim} bytes")) && w.contains("damaged.mcap"),
+            "{w}"
+        );
+    }
+}
+
+#[test]
+fn fuzzed_mcap_files_read_without_abort() {
+    // Two inputs the fuzzer found: each once panicked or aborted inside the `mcap` crate.
+    for name in ["chunk_size_overflow.mcap", "inner_record_huge.mcap"] {
+        let p = fixture(&format!("fuzz/{name}"));
+        match read_recording(&p, &RecordingOptions::default()) {
+            Ok(rec) => assert!(
+                rec.warnings.iter().any(|w| w.contains(name)),
+                "{name}: {:?}",
+                rec.warnings
+            ),
+            Err(e) => assert!(e.to_string().contains(name), "{e}"),
+        }
+    }
+}
+
 #[test]
 fn a_truncated_db3_is_an_error_naming_it_or_maps_what_it_holds() {
     let dir = tempfile::tempdir().unwrap();

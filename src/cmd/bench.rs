@@ -34,9 +34,11 @@ pub struct Args {
     /// Which benchmark.
     #[arg(long, value_enum)]
     what: What,
-    /// Input data (houseexpo: a json.tar.gz, folder or plan).
-    #[arg(long, default_value = "../shared/data/houseexpo-full/json.tar.gz")]
-    input: PathBuf,
+    /// Input data; without it each benchmark takes its own from the shared data folder
+    /// (houseexpo, cleaning: houseexpo-full/json.tar.gz; sim: houseexpo/json; slam:
+    /// real/carmen/radish) and skips with a message where that is absent.
+    #[arg(long)]
+    input: Option<PathBuf>,
     /// Metres per cell for rasterizing.
     #[arg(long, default_value_t = 0.05)]
     resolution: f64,
@@ -69,12 +71,32 @@ pub struct Args {
     images: Option<PathBuf>,
 }
 
+impl Args {
+    /// `--input`, or `shared` inside the shared data folder (`None` after a SKIP line).
+    fn input_or(&self, shared: &str) -> Option<PathBuf> {
+        let what = format!("bench {:?}", self.what).to_lowercase();
+        self.input
+            .clone()
+            .or_else(|| ogm::shared_data::path_or_skip(shared, &what))
+    }
+}
+
 pub fn run(args: Args) -> anyhow::Result<()> {
+    const PLANS: &str = "houseexpo-full/json.tar.gz";
+    let input = match args.what {
+        What::Houseexpo | What::Cleaning => args.input_or(PLANS),
+        What::Sim => args.input_or("houseexpo/json"),
+        What::Slam => args.input_or("real/carmen/radish"),
+        What::Realism => Some(PathBuf::new()), // its pairs come from the shared folder
+    };
+    let Some(input) = input else {
+        return Ok(());
+    };
     match args.what {
-        What::Houseexpo => houseexpo(&args),
-        What::Sim => super::bench_sim::run(&args.input, args.limit),
+        What::Houseexpo => houseexpo(&args, &input),
+        What::Sim => super::bench_sim::run(&input, args.limit),
         What::Cleaning => super::bench_cleaning::run(&super::bench_cleaning::CleaningBench {
-            plans: &args.input,
+            plans: &input,
             limit: args.limit.unwrap_or(20),
             model: &args.model,
             configs: std::path::Path::new("configs/generate"),
@@ -82,7 +104,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             out: &args.out,
         }),
         What::Slam => super::bench_slam::run(&super::bench_slam::Options {
-            input: &args.input,
+            input: &input,
             config: &args.config,
             seeds: args.seeds,
             only: args.only.as_deref(),
@@ -95,10 +117,9 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     }
 }
 
-fn houseexpo(args: &Args) -> anyhow::Result<()> {
-    let source = PlanSource::open(&args.input).with_context(
-        || "bench houseexpo needs --input (default: ../shared/data/houseexpo-full/json.tar.gz)",
-    )?;
+fn houseexpo(args: &Args, input: &std::path::Path) -> anyhow::Result<()> {
+    let source = PlanSource::open(input)
+        .with_context(|| format!("bench houseexpo: plans from {}", input.display()))?;
     let limit = args.limit.unwrap_or(usize::MAX);
     let threads = rayon::current_num_threads();
 
@@ -162,7 +183,7 @@ fn houseexpo(args: &Args) -> anyhow::Result<()> {
          ({ok} rasterized, {invalid} invalid, {not_strict} valid but not strictly simple; {:.2} G cells at {} m/cell, {:.1} % free); \
          decompress+untar alone {stream_s:.2} s ({:.2}× of the total)",
         bytes as f64 / 1e6,
-        args.input.display(),
+        input.display(),
         n as f64 / total_s.max(1e-9),
         cells as f64 / 1e9,
         args.resolution,
@@ -173,7 +194,7 @@ fn houseexpo(args: &Args) -> anyhow::Result<()> {
         "{}",
         serde_json::json!({
             "bench": "houseexpo",
-            "input": args.input.display().to_string(),
+            "input": input.display().to_string(),
             "threads": threads,
             "plans": n,
             "rasterized": ok,

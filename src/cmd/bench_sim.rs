@@ -12,18 +12,8 @@ use sim::{SimConfig, Simulator, World};
 
 use crate::progress;
 
-const DEFAULT_PLANS: &str = "../shared/data/houseexpo/json";
-
 pub fn run(input: &Path, limit: Option<usize>) -> anyhow::Result<()> {
-    let input: PathBuf = if input
-        .to_string_lossy()
-        .ends_with("houseexpo-full/json.tar.gz")
-    {
-        PathBuf::from(DEFAULT_PLANS) // the bench's own default: the 45 sample plans
-    } else {
-        input.to_path_buf()
-    };
-    let source = PlanSource::open(&input)
+    let source = PlanSource::open(input)
         .with_context(|| format!("bench sim: plans from {}", input.display()))?;
     let mut plans: Vec<Plan> = Vec::new();
     for item in source.iter().take(limit.unwrap_or(usize::MAX)) {

@@ -10,8 +10,6 @@ use ogm::io::{Overlay, write_png_preview};
 use slam::benchmark::run_noisy_log;
 use slam::{MapperConfig, OdometryNoise};
 
-const DEFAULT_LOGS: &str = "../shared/data/real/carmen/radish";
-
 pub struct Options<'a> {
     pub input: &'a Path,
     pub config: &'a Path,
@@ -47,21 +45,12 @@ fn short_name(p: &Path) -> String {
 }
 
 pub fn run(opts: &Options) -> anyhow::Result<()> {
-    let input = if opts
-        .input
-        .to_string_lossy()
-        .ends_with("houseexpo-full/json.tar.gz")
-    {
-        PathBuf::from(DEFAULT_LOGS) // the bench's own default
-    } else {
-        opts.input.to_path_buf()
-    };
+    let input = opts.input;
     if !input.is_dir() {
-        eprintln!(
-            "SKIP bench slam: {} not found (the Radish logs are in ../shared/data/real/carmen/radish)",
+        anyhow::bail!(
+            "bench slam: {} is not a folder of CARMEN logs",
             input.display()
         );
-        return Ok(());
     }
     let cfg = MapperConfig::load(opts.config)?;
     if let Some(dir) = opts.images {
@@ -72,7 +61,7 @@ pub fn run(opts: &Options) -> anyhow::Result<()> {
         "| log | scans | beams | odometry ATE (m) | ATE mean (m) | ATE max (m) | loops accepted | rejected | wall ms/scan | × real time |"
     );
     eprintln!("|---|---|---|---|---|---|---|---|---|---|");
-    for log in logs(&input, opts.only)? {
+    for log in logs(input, opts.only)? {
         let name = short_name(&log);
         let mut rows = Vec::new();
         for seed in 1..=opts.seeds.max(1) {

@@ -11,9 +11,9 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use anyhow::Context;
-use ogm::TrinaryGrid;
 use ogm::io::{Overlay, SaveOptions, load_map, save_map, write_atomic, write_png_preview};
 use ogm::metrics::{MapMetrics, MetricsOptions};
+use ogm::{ProbGrid, TrinaryGrid};
 use slam::metrics::{ate, map_vs_truth, read_relations, relations_error};
 use slam::recording::mcap_out::McapRun;
 use slam::{BackgroundCleaner, Mapper2d, MapperConfig, ReadOptions, RecordingOptions, Trajectory};
@@ -206,6 +206,28 @@ fn trinary(mapper: &Mapper2d) -> TrinaryGrid {
     mapper.render().to_trinary(&mapper.config().thresholds())
 }
 
+/// The GAN as the mapper's cleaning stage (`slam` itself knows no network).
+struct GanCleaner(gan::Cleaner);
+
+impl slam::cleaning::MapCleaner for GanCleaner {
+    fn clean(&self, grid: &TrinaryGrid, time: Option<&ProbGrid>) -> TrinaryGrid {
+        self.0.clean_timed(grid, time)
+    }
+}
+
+/// The mapper's background cleaner with the generator `model`, loaded on the cleaner's thread.
+fn spawn_cleaner(model: &Path, out: &Path) -> BackgroundCleaner {
+    let model = model.to_path_buf();
+    BackgroundCleaner::spawn(
+        move || {
+            gan::Cleaner::load(&model, &gan::default_device())
+                .map(GanCleaner)
+                .map_err(|e| format!("the generator {}: {e}", model.display()))
+        },
+        out,
+    )
+}
+
 /// The map and its time channel (when each cell was first observed, by node order).
 fn snapshot(mapper: &Mapper2d) -> slam::cleaning::Snapshot {
     let lo = mapper.render();
@@ -315,10 +337,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
 
     // The cleaner lives on its own thread (it loads the model there); the hot path only
     // `try_send`s a snapshot, dropping it when the cleaner is still busy.
-    let cleaner = args
-        .model
-        .as_ref()
-        .map(|m| BackgroundCleaner::spawn(m, &args.out));
+    let cleaner = args.model.as_ref().map(|m| spawn_cleaner(m, &args.out));
 
     let duration = scans.last().map(|s| s.timestamp).unwrap_or(0.0) - scans[0].timestamp;
     let pb = progress::bar(scans.len() as u64, "scans");
@@ -516,9 +535,7 @@ fn map_clouds(
         grid.height()
     );
     let clean = match &args.model {
-        Some(model) => {
-            BackgroundCleaner::spawn(model, &args.out).finish((grid.clone(), Some(time)))?
-        }
+        Some(model) => spawn_cleaner(model, &args.out).finish((grid.clone(), Some(time)))?,
         None => None,
     };
     if let Some(t) = score_against_truth(args, &run.mapper.trajectory(), &grid, clean.as_ref())? {
