@@ -359,8 +359,20 @@ fn fuzz_map_files_and_plans() {
             Box::new(move |b| {
                 let p = s3.put("case.json.tar.gz", b);
                 let src = houseexpo::PlanSource::open(&p).map_err(err)?;
-                for raw in src.iter_raw().take(50) {
-                    let _ = raw.map(|r| r.parse().map(drop));
+                // A bad member is skipped with its error, as `render` does; the case counts as
+                // a clean error when any was.
+                let bad = src
+                    .iter_raw()
+                    .take(50)
+                    .filter(|raw| {
+                        raw.as_ref()
+                            .map_err(err)
+                            .and_then(|r| r.parse().map_err(err))
+                            .is_err()
+                    })
+                    .count();
+                if bad > 0 {
+                    return Err(format!("{bad} members skipped"));
                 }
                 Ok(())
             }),

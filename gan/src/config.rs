@@ -318,6 +318,13 @@ impl GanConfig {
         if !(0.0..1.0).contains(&self.min_known) {
             return Err("min_known: must be in [0, 1)".into());
         }
+        const MAX_EPOCHS: usize = 1_000_000;
+        if self.n_epochs > MAX_EPOCHS || self.n_epochs_decay > MAX_EPOCHS {
+            return Err(format!(
+                "n_epochs, n_epochs_decay: each at most {MAX_EPOCHS} (got {} and {})",
+                self.n_epochs, self.n_epochs_decay
+            ));
+        }
         if self.n_epochs + self.n_epochs_decay == 0 {
             return Err("n_epochs + n_epochs_decay: must be > 0".into());
         }
@@ -387,5 +394,31 @@ impl ModelConfig {
             ));
         }
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn sizes_from_a_config_are_bounded_before_use() {
+        let ok = GanConfig::default();
+        assert_eq!(ok.validate(), Ok(()));
+        // The fuzzer's overflow: n_epochs + n_epochs_decay with u64::MAX.
+        let e = GanConfig {
+            n_epochs_decay: usize::MAX,
+            ..ok.clone()
+        }
+        .validate()
+        .unwrap_err();
+        assert!(e.contains("n_epochs_decay") && e.contains("1000000"), "{e}");
+        let e = GanConfig {
+            paired_drift_reach: ok.model.size + 1,
+            ..ok
+        }
+        .validate()
+        .unwrap_err();
+        assert!(e.starts_with("paired_drift_reach"), "{e}");
     }
 }

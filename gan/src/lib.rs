@@ -68,19 +68,9 @@ impl GanError {
     }
 }
 
-/// Write `bytes` to `path` atomically: a temporary file in the same folder, then rename.
+/// [`ogm::io::write_atomic`] with the error naming `path`.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), GanError> {
-    let dir = path.parent().filter(|p| !p.as_os_str().is_empty());
-    if let Some(d) = dir {
-        std::fs::create_dir_all(d).map_err(|e| GanError::io(d, e))?;
-    }
-    let name = path
-        .file_name()
-        .map(|n| n.to_string_lossy().into_owned())
-        .unwrap_or_else(|| "out".into());
-    let tmp = path.with_file_name(format!(".{name}.tmp{}", std::process::id()));
-    std::fs::write(&tmp, bytes).map_err(|e| GanError::io(&tmp, e))?;
-    std::fs::rename(&tmp, path).map_err(|e| GanError::io(path, e))
+    ogm::io::write_atomic(path, bytes).map_err(|e| GanError::io(path, e))
 }
 
 /// The default compute device: Flex CPU, or a GPU backend when compiled in (`wgpu`/`cuda`

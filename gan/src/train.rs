@@ -12,7 +12,6 @@
 //! Data order, flips and patch ids are pure functions of `(seed, iteration)`, so a resumed run
 //! draws the same samples as an uninterrupted one; with the same weights and Adam state it
 //! continues bit-for-bit (Flex is deterministic on a fixed thread count).
-use std::io::Write;
 use std::path::{Path, PathBuf};
 
 use burn::module::Module;
@@ -226,7 +225,8 @@ impl Trainer {
 
     /// Iterations the whole run takes (epochs, capped by `max_iters`).
     pub fn total_iters(&self) -> u64 {
-        let full = (self.cfg.n_epochs + self.cfg.n_epochs_decay) as u64 * self.iters_per_epoch();
+        let full = ((self.cfg.n_epochs + self.cfg.n_epochs_decay) as u64)
+            .saturating_mul(self.iters_per_epoch());
         if self.cfg.max_iters > 0 {
             full.min(self.cfg.max_iters)
         } else {
@@ -699,32 +699,12 @@ impl Trainer {
 
 /// Keep only the log lines of iterations `<= iter` (after a resume), then append from there.
 pub fn truncate_log(path: &Path, iter: u64) -> Result<(), GanError> {
-    if !path.is_file() {
-        return Ok(());
-    }
-    let text = std::fs::read_to_string(path).map_err(|e| GanError::io(path, e))?;
-    let kept: String = text
-        .lines()
-        .filter(|l| {
-            serde_json::from_str::<serde_json::Value>(l)
-                .ok()
-                .and_then(|v| v.get("iter").and_then(|i| i.as_u64()))
-                .is_some_and(|i| i <= iter)
-        })
-        .map(|l| format!("{l}\n"))
-        .collect();
-    write_atomic(path, kept.as_bytes())
+    ogm::io::truncate_jsonl(path, "iter", iter).map_err(|e| GanError::io(path, e))
 }
 
 /// Append one JSON line.
 pub fn append_jsonl(path: &Path, v: &impl Serialize) -> Result<(), GanError> {
-    let mut f = std::fs::OpenOptions::new()
-        .create(true)
-        .append(true)
-        .open(path)
-        .map_err(|e| GanError::io(path, e))?;
-    let line = serde_json::to_string(v).map_err(|e| GanError::Shape(e.to_string()))?;
-    writeln!(f, "{line}").map_err(|e| GanError::io(path, e))
+    ogm::io::append_jsonl(path, v).map_err(|e| GanError::io(path, e))
 }
 
 /// Files a run folder holds.

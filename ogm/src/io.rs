@@ -6,6 +6,7 @@
 
 mod channels;
 mod error;
+mod jsonl;
 mod map;
 mod out_dir;
 mod pixels;
@@ -18,6 +19,7 @@ pub use channels::{
     time_in_dataset, time_path_for, time_to_pixel,
 };
 pub use error::MapIoError;
+pub use jsonl::{append_jsonl, truncate_jsonl};
 pub use map::{
     MapFile, MapMode, MapParams, SaveOptions, load_image_as_map, load_map, save_map, save_prob_map,
 };

@@ -94,6 +94,10 @@ fn malformed_headers_name_the_problem() {
     let pcd_s = String::from_utf8_lossy(&pcd).replace("SIZE 4 4 4 4 2", "SIZE 4 4 4 2");
     let m = format_error("a.pcd", pcd_s.as_bytes());
     assert!(m.contains("same non-zero length"), "{m}");
+    // A field of COUNT 0 (the fuzzer found an out-of-range read of such a field).
+    let pcd_s = String::from_utf8_lossy(&pcd).replace("COUNT 1 1 1 1 1", "COUNT 1 1 0 1 1");
+    let m = format_error("a.pcd", pcd_s.as_bytes());
+    assert!(m.contains("COUNT 0, expected at least 1"), "{m}");
     let asc = std::fs::read_to_string(fixture("tiny_ascii.pcd")).unwrap();
     let m = format_error("a.pcd", asc.replace("DATA ascii", "DATA lzma").as_bytes());
     assert!(m.contains("unsupported"), "{m}");

@@ -146,28 +146,11 @@ pub(crate) fn unreadable_note(failures: &[agent::generate::Failure]) -> String {
 }
 
 fn append_jsonl(path: &std::path::Path, v: &UpdateLog) -> anyhow::Result<()> {
-    use std::io::Write;
-    let mut f = std::fs::OpenOptions::new()
-        .create(true)
-        .append(true)
-        .open(path)
-        .with_context(|| format!("opening {}", path.display()))?;
-    writeln!(f, "{}", serde_json::to_string(v)?)
-        .with_context(|| format!("writing {}", path.display()))
+    ogm::io::append_jsonl(path, v).with_context(|| format!("writing {}", path.display()))
 }
 
 /// Keep the log lines of updates `<= updates` (after a resume).
 fn truncate_log(path: &std::path::Path, updates: u64) -> anyhow::Result<()> {
-    if !path.is_file() {
-        return Ok(());
-    }
-    let text =
-        std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
-    let kept: String = text
-        .lines()
-        .filter(|l| serde_json::from_str::<UpdateLog>(l).is_ok_and(|u| u.update <= updates))
-        .map(|l| format!("{l}\n"))
-        .collect();
-    ogm::io::write_atomic(path, kept.as_bytes())
-        .with_context(|| format!("writing {}", path.display()))
+    ogm::io::truncate_jsonl(path, "update", updates)
+        .with_context(|| format!("rewriting {}", path.display()))
 }

@@ -560,6 +560,12 @@ pub fn parse_pcd(bytes: &[u8], path: &Path) -> Result<Vec<Point>, CloudError> {
     }
     let mut fields = Vec::new();
     for i in 0..names.len() {
+        if counts[i] == 0 {
+            return Err(fmt_err(
+                path,
+                format!("PCD field '{}': COUNT 0, expected at least 1", names[i]),
+            ));
+        }
         let ty = Scalar::pcd(&types[i], sizes[i]).ok_or_else(|| {
             fmt_err(
                 path,
