@@ -8,7 +8,7 @@ use ogm::io::{Overlay, SaveOptions, write_png_preview};
 use serde::Serialize;
 
 use crate::SimError;
-use crate::errors::{ErrorEvent, ErrorParams};
+use crate::error_models::{ErrorEvent, ErrorParams};
 use crate::simulator::{Simulator, TrajectoryPoint};
 
 fn io_err(path: &Path, e: impl std::fmt::Display) -> SimError {

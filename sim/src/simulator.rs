@@ -8,7 +8,7 @@ use serde::{Deserialize, Serialize};
 use crate::SimError;
 use crate::config::{Engine, SimConfig};
 use crate::doors::{DoorOpening, draw_doors, in_opening};
-use crate::errors::{ErrorEvent, ErrorParams, normal};
+use crate::error_models::{ErrorEvent, ErrorParams, normal};
 use crate::mapping::MapBuilder;
 use crate::people::{ACTION_S, Walker, draw_walkers, first_walker_hit};
 use crate::pixel::{BeamMemo, DirCache, PixelGrid, directions, round_half_even};

@@ -10,7 +10,7 @@ use std::time::Instant;
 use ogm::Pose2;
 
 use crate::carmen::CarmenError;
-use crate::metrics::{AteReport, MetricsError, ate};
+use crate::metrics::{AteReport, SlamMetricsError, ate};
 use crate::{LaserScan, Mapper2d, MapperConfig, OdometryNoise, ReadOptions, Trajectory};
 
 #[derive(Debug, thiserror::Error)]
@@ -22,7 +22,7 @@ pub enum BenchmarkError {
     #[error("{path}: scoring: {source}")]
     Score {
         path: std::path::PathBuf,
-        source: MetricsError,
+        source: SlamMetricsError,
     },
 }
 

@@ -15,7 +15,7 @@ use ogm::{Cell, Pose2, TrinaryGrid, wrap_angle};
 use crate::trajectory::Trajectory;
 
 #[derive(Debug, thiserror::Error)]
-pub enum MetricsError {
+pub enum SlamMetricsError {
     /// The file could not be read, or a line did not parse.
     #[error(transparent)]
     File(#[from] crate::FileError),
@@ -39,7 +39,7 @@ pub struct Relation {
 
 /// Read a relations file: `t1 t2 x y z roll pitch yaw` per line (`#` comments allowed). z, roll
 /// and pitch must be 0 for planar data.
-pub fn read_relations(path: &Path) -> Result<Vec<Relation>, MetricsError> {
+pub fn read_relations(path: &Path) -> Result<Vec<Relation>, SlamMetricsError> {
     let text = std::fs::read_to_string(path).map_err(|source| crate::FileError::Io {
         path: path.to_path_buf(),
         source,
@@ -51,7 +51,7 @@ pub fn read_relations(path: &Path) -> Result<Vec<Relation>, MetricsError> {
             continue;
         }
         let err = |message: String| {
-            MetricsError::from(crate::FileError::Line {
+            SlamMetricsError::from(crate::FileError::Line {
                 path: path.to_path_buf(),
                 line: i + 1,
                 message,
@@ -195,10 +195,10 @@ pub fn relations_error(
     traj: &Trajectory,
     offset: f64,
     tolerance: f64,
-) -> Result<RelationsReport, MetricsError> {
+) -> Result<RelationsReport, SlamMetricsError> {
     let errors = relation_errors(relations, traj, offset, tolerance);
     if errors.is_empty() {
-        return Err(MetricsError::NoMatches { offset, tolerance });
+        return Err(SlamMetricsError::NoMatches { offset, tolerance });
     }
     Ok(RelationsReport::from_errors(&errors, relations.len()))
 }
@@ -250,7 +250,7 @@ pub fn ate(
     estimate: &Trajectory,
     reference: &Trajectory,
     tolerance: f64,
-) -> Result<AteReport, MetricsError> {
+) -> Result<AteReport, SlamMetricsError> {
     let mut pairs = Vec::new();
     for (t, p) in estimate.stamps.iter().zip(&estimate.poses) {
         if let Some((_, q)) = reference.at(*t, tolerance) {
@@ -258,7 +258,7 @@ pub fn ate(
         }
     }
     if pairs.len() < 2 {
-        return Err(MetricsError::TooFewPairs { tolerance });
+        return Err(SlamMetricsError::TooFewPairs { tolerance });
     }
     let a: Vec<_> = pairs.iter().map(|(p, _)| (p.x, p.y)).collect();
     let b: Vec<_> = pairs.iter().map(|(_, q)| (q.x, q.y)).collect();
@@ -303,7 +303,7 @@ pub fn map_vs_truth(
     truth: &TrinaryGrid,
     reference_from_estimate: &Pose2,
     opts: &MetricsOptions,
-) -> Result<(MapMetrics, TrinaryGrid), MetricsError> {
+) -> Result<(MapMetrics, TrinaryGrid), SlamMetricsError> {
     let placed = map.resampled(
         *truth.meta(),
         &reference_from_estimate.inverse(),

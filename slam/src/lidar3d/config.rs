@@ -29,7 +29,7 @@ impl Default for Lidar3dConfig {
 }
 
 #[derive(Debug, thiserror::Error)]
-pub enum ConfigError {
+pub enum CloudConfigError {
     #[error("{path}: {source}")]
     Io {
         path: std::path::PathBuf,
@@ -47,16 +47,16 @@ pub enum ConfigError {
 impl Lidar3dConfig {
     /// Reads a JSON preset. If the file has a top-level `"lidar3d"` object, that object is used
     /// (so one mapper config can hold several sections); otherwise the whole file.
-    pub fn load(path: &Path) -> Result<Self, ConfigError> {
-        let text = std::fs::read_to_string(path).map_err(|source| ConfigError::Io {
+    pub fn load(path: &Path) -> Result<Self, CloudConfigError> {
+        let text = std::fs::read_to_string(path).map_err(|source| CloudConfigError::Io {
             path: path.to_path_buf(),
             source,
         })?;
         Self::parse(&text, path)
     }
 
-    pub fn parse(text: &str, path: &Path) -> Result<Self, ConfigError> {
-        let perr = |e: serde_json::Error| ConfigError::Parse {
+    pub fn parse(text: &str, path: &Path) -> Result<Self, CloudConfigError> {
+        let perr = |e: serde_json::Error| CloudConfigError::Parse {
             path: path.to_path_buf(),
             line: e.line(),
             column: e.column(),

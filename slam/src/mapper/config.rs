@@ -219,7 +219,7 @@ impl OdometryUncertainty {
 }
 
 #[derive(Debug, thiserror::Error)]
-pub enum ConfigError {
+pub enum MapperConfigError {
     #[error("{path}: cannot read: {source}")]
     Io {
         path: std::path::PathBuf,
@@ -234,16 +234,17 @@ pub enum ConfigError {
 
 impl MapperConfig {
     /// Read a JSON config; missing keys keep their defaults, unknown keys are an error.
-    pub fn load(path: &Path) -> Result<MapperConfig, ConfigError> {
-        let text = std::fs::read_to_string(path).map_err(|source| ConfigError::Io {
+    pub fn load(path: &Path) -> Result<MapperConfig, MapperConfigError> {
+        let text = std::fs::read_to_string(path).map_err(|source| MapperConfigError::Io {
             path: path.to_path_buf(),
             source,
         })?;
-        let cfg: MapperConfig = serde_json::from_str(&text).map_err(|e| ConfigError::Parse {
-            path: path.to_path_buf(),
-            message: e.to_string(),
-        })?;
-        cfg.validate().map_err(|message| ConfigError::Parse {
+        let cfg: MapperConfig =
+            serde_json::from_str(&text).map_err(|e| MapperConfigError::Parse {
+                path: path.to_path_buf(),
+                message: e.to_string(),
+            })?;
+        cfg.validate().map_err(|message| MapperConfigError::Parse {
             path: path.to_path_buf(),
             message,
         })?;

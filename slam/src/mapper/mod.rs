@@ -23,7 +23,7 @@ use crate::posegraph::{Edge, PoseGraph, diagonal_information};
 use crate::submap::{ScanPoints, Submap, insert_points, meta_covering, voxel_filter};
 use crate::{LaserScan, Trajectory};
 
-pub use config::{ConfigError, LoopClosure, MapperConfig, OdometryUncertainty};
+pub use config::{LoopClosure, MapperConfig, MapperConfigError, OdometryUncertainty};
 pub use motion_filter::MotionFilter;
 
 /// One accepted scan.
