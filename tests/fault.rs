@@ -1,5 +1,6 @@
-//! Fault tests (issue 29): `kill -9` in the middle of `render` and `generate`, then the same
-//! command again, gives exactly the files of an uninterrupted run, with no temporary file left.
+//! Fault tests (issue 29): `kill -9` in the middle of `render`, `generate` and `train`, then the same
+//! command again (`train` with `--resume`), gives exactly the output of an uninterrupted run,
+//! with no temporary file left.
 use std::collections::BTreeMap;
 use std::path::Path;
 use std::process::Command;
@@ -128,4 +129,107 @@ fn generate_killed_and_resumed_matches_an_uninterrupted_run() {
         // samples themselves must be identical.
         |k| k.ends_with(".png"),
     );
+}
+
+/// A tiny generator's training run: 32² whole maps, ngf 4, a checkpoint every 10 iterations.
+const TINY_TRAIN: &str = r#"{
+  "model": {"input_nc": 1, "output_nc": 1, "ngf": 4, "n_blocks": 1, "ndf": 4, "n_layers_d": 2,
+            "size": 32, "netf_nc": 16},
+  "nce_layers": [0, 4, 8, 12], "qs_layers": [3], "num_patches": 16,
+  "lr": 0.002, "n_epochs": 100, "n_epochs_decay": 0, "max_iters": 120, "seed": 11,
+  "log_every": 1, "sample_every": 0, "checkpoint_every": 10, "eval_every": 0
+}"#;
+
+fn lines(p: &Path) -> usize {
+    std::fs::read_to_string(p).map_or(0, |t| t.lines().count())
+}
+
+/// `kill -9` during `train` once a checkpoint exists, then `train --resume`: the same loss log
+/// and a generator that translates a map to the same floats as an uninterrupted run's.
+#[test]
+fn train_killed_and_resumed_matches_an_uninterrupted_run() {
+    let t = tempfile::tempdir().unwrap();
+    let data = t.path().join("data");
+    let gen_cfg = t.path().join("gen.json");
+    std::fs::write(
+        &gen_cfg,
+        format!(
+            r#"{{"seed": 5, "sim": {:?}, "augment": {{"size": 32}},
+                "agents": [{{"policy": "frontier", "steps": 30, "severity": 1}}]}}"#,
+            repo()
+                .join("configs/sim/gan-slam.json")
+                .display()
+                .to_string()
+        ),
+    )
+    .unwrap();
+    let gen_args = ["generate", "--plans", "houseexpo/samples", "--limit", "10"];
+    let st = cmd(&gen_args, &data)
+        .args(["--config", &gen_cfg.display().to_string()])
+        .output()
+        .unwrap();
+    assert!(
+        st.status.success(),
+        "{}",
+        String::from_utf8_lossy(&st.stderr)
+    );
+    let cfg = t.path().join("tiny.json");
+    std::fs::write(&cfg, TINY_TRAIN).unwrap();
+    let (data, cfg) = (data.display().to_string(), cfg.display().to_string());
+    let train = |out: &Path, resume: bool| {
+        let mut c = cmd(&["train", "--data", &data, "--config", &cfg], out);
+        if resume {
+            c.arg("--resume");
+        }
+        c
+    };
+    let straight = t.path().join("straight");
+    let st = train(&straight, false).output().unwrap();
+    assert!(
+        st.status.success(),
+        "{}",
+        String::from_utf8_lossy(&st.stderr)
+    );
+    let want_log = std::fs::read(straight.join("losses.jsonl")).unwrap();
+    assert_eq!(lines(&straight.join("losses.jsonl")), 120);
+    let dev = gan::default_device();
+    let probe: Vec<f32> = (0..32 * 32).map(|i| [1.0, -1.0, 0.0][i % 7 % 3]).collect();
+    let translate = |run: &Path| {
+        gan::Cleaner::load(&run.join("generator.bpk"), &dev)
+            .unwrap()
+            .translate(&probe)
+    };
+    let want = translate(&straight);
+    // Killed after the first and after the fourth checkpoint.
+    for (i, logged) in [12usize, 45].into_iter().enumerate() {
+        let out = t.path().join(format!("killed{i}"));
+        let mut child = train(&out, false)
+            .stderr(std::process::Stdio::null())
+            .spawn()
+            .unwrap();
+        while lines(&out.join("losses.jsonl")) < logged {
+            assert!(
+                child.try_wait().unwrap().is_none(),
+                "finished before the kill"
+            );
+            std::thread::sleep(Duration::from_millis(2));
+        }
+        let _ = child.kill();
+        let _ = child.wait();
+        let again = train(&out, true).output().unwrap();
+        assert!(
+            again.status.success(),
+            "{}",
+            String::from_utf8_lossy(&again.stderr)
+        );
+        assert!(
+            std::fs::read(out.join("losses.jsonl")).unwrap() == want_log,
+            "the loss log differs after a kill at {logged} lines"
+        );
+        assert_eq!(translate(&out), want, "kill at {logged} lines");
+        assert!(
+            !files(&out).keys().any(|k| k.contains(".tmp")),
+            "temporary files left"
+        );
+    }
 }
