@@ -217,3 +217,94 @@ fn bad_agent_inputs_get_clear_errors() {
     assert!(!o.status.success());
     assert!(String::from_utf8_lossy(&o.stderr).contains("checkpoint"));
 }
+
+/// The update log without its timings (`steps_per_s`, `rollout_s`, `learn_s`).
+fn updates_without_timings(dir: &Path) -> Vec<serde_json::Value> {
+    let log = std::fs::read_to_string(dir.join("train.jsonl")).unwrap_or_default();
+    log.lines()
+        .filter_map(|l| serde_json::from_str::<serde_json::Value>(l).ok())
+        .map(|mut v| {
+            for k in ["steps_per_s", "rollout_s", "learn_s"] {
+                v.as_object_mut().unwrap().remove(k);
+            }
+            v
+        })
+        .collect()
+}
+
+/// Issue 29: `kill -9` during `train-agent` once an update is checkpointed, then `--resume`:
+/// the same updates (losses, returns, coverage) and a policy that explores as the
+/// uninterrupted run's does.
+#[test]
+fn train_agent_killed_and_resumed_matches_an_uninterrupted_run() {
+    let dir = tempfile::tempdir().unwrap();
+    let cfg = tiny_config(dir.path());
+    let train = |out: &Path, resume: bool| {
+        let mut c = Command::new(BIN);
+        c.current_dir(env!("CARGO_MANIFEST_DIR")).args([
+            "train-agent",
+            "--plans",
+            "houseexpo/samples",
+            "--config",
+            &cfg,
+            "--total-steps",
+            "360",
+            "--out",
+        ]);
+        c.arg(out);
+        if resume {
+            c.arg("--resume");
+        }
+        c
+    };
+    let coverage = |out: &Path| {
+        let policies = format!("learned:{}", out.display());
+        let o = run(&[
+            "eval-agent",
+            "--plans",
+            "houseexpo/samples",
+            "--split",
+            "all",
+            "--limit",
+            "2",
+            "--policies",
+            &policies,
+            "--steps",
+            "30",
+        ]);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        String::from_utf8_lossy(&o.stdout).replace(&policies, "learned")
+    };
+    let straight = dir.path().join("straight");
+    let o = train(&straight, false).output().unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let want = updates_without_timings(&straight);
+    assert_eq!(want.len(), 6, "six updates of 60 steps");
+    let want_cov = coverage(&straight);
+    for (i, logged) in [1usize, 4].into_iter().enumerate() {
+        let out = dir.path().join(format!("killed{i}"));
+        let mut child = train(&out, false)
+            .stderr(std::process::Stdio::null())
+            .spawn()
+            .unwrap();
+        // Killed once the update is checkpointed (before that, the rerun is without --resume).
+        let saved = out.join("checkpoint").join("state.json");
+        while updates_without_timings(&out).len() < logged || !saved.is_file() {
+            assert!(
+                child.try_wait().unwrap().is_none(),
+                "finished before the kill"
+            );
+            std::thread::sleep(std::time::Duration::from_millis(2));
+        }
+        let _ = child.kill();
+        let _ = child.wait();
+        let o = train(&out, true).output().unwrap();
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        assert_eq!(
+            updates_without_timings(&out),
+            want,
+            "kill after {logged} updates"
+        );
+        assert_eq!(coverage(&out), want_cov, "kill after {logged} updates");
+    }
+}

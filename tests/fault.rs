@@ -207,7 +207,8 @@ fn train_killed_and_resumed_matches_an_uninterrupted_run() {
             .stderr(std::process::Stdio::null())
             .spawn()
             .unwrap();
-        while lines(&out.join("losses.jsonl")) < logged {
+        let saved = out.join("checkpoint").join("state.json");
+        while lines(&out.join("losses.jsonl")) < logged || !saved.is_file() {
             assert!(
                 child.try_wait().unwrap().is_none(),
                 "finished before the kill"

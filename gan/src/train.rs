@@ -648,7 +648,8 @@ impl Trainer {
             .find(|d| d.join("state.json").is_file())
             .ok_or_else(|| {
                 GanError::Dataset(format!(
-                    "{}: no checkpoint/state.json to resume from",
+                    "{}: no checkpoint/state.json to resume from (a run stopped before its \
+                     first checkpoint starts again without --resume)",
                     run.display()
                 ))
             })?;

@@ -658,7 +658,7 @@ impl PpoTrainer {
             .find(|d| d.join("state.json").is_file())
             .ok_or_else(|| AgentError::File {
                 path: dir.to_path_buf(),
-                msg: "no checkpoint/state.json to resume from".into(),
+                msg: "no checkpoint/state.json to resume from (a run stopped before its first checkpoint starts again without --resume)".into(),
             })?;
         let parse = |name: &str| -> Result<serde_json::Value, AgentError> {
             let p = ck.join(name);
