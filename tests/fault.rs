@@ -234,3 +234,23 @@ fn train_killed_and_resumed_matches_an_uninterrupted_run() {
         );
     }
 }
+
+/// `map` is not resumable: the same command again maps the whole log, and a killed run leaves
+/// nothing that changes the outputs of the next.
+#[test]
+fn map_killed_then_rerun_matches_an_uninterrupted_run() {
+    kill_then_resume(
+        &[
+            "map",
+            "slam/data/intel_head150.gfs.log",
+            "--config",
+            "configs/slam/carmen.json",
+            "--add-odometry-noise",
+            "--limit",
+            "150",
+        ],
+        &[300, 1500],
+        // report.json holds timings.
+        |k| k != "report.json",
+    );
+}
