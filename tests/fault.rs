@@ -254,3 +254,69 @@ fn map_killed_then_rerun_matches_an_uninterrupted_run() {
         |k| k != "report.json",
     );
 }
+
+/// A small tmpfs mounted for one test, unmounted when dropped.
+struct SmallDisk {
+    dir: tempfile::TempDir,
+}
+
+impl SmallDisk {
+    /// `None` (after a SKIP line) where this process may not mount.
+    fn mount(bytes: u64) -> Option<SmallDisk> {
+        let dir = tempfile::tempdir().unwrap();
+        let ok = Command::new("mount")
+            .args(["-t", "tmpfs", "-o", &format!("size={bytes}"), "tmpfs"])
+            .arg(dir.path())
+            .stderr(std::process::Stdio::null())
+            .status()
+            .is_ok_and(|s| s.success());
+        if !ok {
+            eprintln!("SKIP full-disk test: cannot mount a tmpfs here (needs root)");
+            return None;
+        }
+        Some(SmallDisk { dir })
+    }
+}
+
+impl Drop for SmallDisk {
+    fn drop(&mut self) {
+        let _ = Command::new("umount").arg(self.dir.path()).status();
+    }
+}
+
+/// A full disk: `render` stops with an error naming the file and the cause, and leaves only
+/// whole files (each map it kept loads) and no temporary file.
+#[test]
+fn a_full_disk_gives_a_clear_error_and_no_partial_file() {
+    let Some(disk) = SmallDisk::mount(256 * 1024) else {
+        return;
+    };
+    let out = disk.dir.path().join("render");
+    let o = cmd(
+        &["render", "houseexpo/samples", "--resolution", "0.02"],
+        &out,
+    )
+    .output()
+    .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        !o.status.success(),
+        "a 256 KiB disk cannot hold the renders"
+    );
+    assert!(
+        err.contains("No space left on device") && err.contains(&*out.to_string_lossy()),
+        "{err}"
+    );
+    let kept = files(&out);
+    assert!(
+        !kept.keys().any(|k| k.contains(".tmp")),
+        "{:?}",
+        kept.keys()
+    );
+    for name in kept.keys().filter(|k| k.ends_with(".yaml")) {
+        let pgm = name.replace(".yaml", ".pgm");
+        if kept.contains_key(&pgm) {
+            ogm::io::load_map(out.join(name)).unwrap_or_else(|e| panic!("{name}: {e}"));
+        }
+    }
+}
