@@ -7,6 +7,13 @@
 //!   exact resume.
 //! * [`clean`]: the paper's inference pipeline ([`Cleaner`]).
 //! * [`bootstrap`]: clean-plan / synthetically-damaged pairs for training before `generate`.
+//! * [`config`]: model and training presets (`configs/gan/*.json`) and their validation.
+//! * [`data`]: the `generate` dataset folders, tensor encoding, paired and registered targets.
+//! * [`curve`]: a run's loss curves as a PNG.
+//! * [`fid`]: `ganslam eval`: Fréchet distance with pytorch-fid's Inception, pixel metrics, the
+//!   floor-plan scorecard and its sets.
+//! * CPU kernels, each beside the op it serves: [`fused`] (instance norm + ReLU, blur-pool),
+//!   [`fused_conv`] (training convs), [`winograd`] and [`direct_conv`] (inference convs).
 pub mod bootstrap;
 pub mod clean;
 pub mod config;

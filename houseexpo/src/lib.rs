@@ -1,5 +1,11 @@
 //! HouseExpo floor plans: JSON model, validation, loading (file, folder, json.tar.gz) and rasterizing.
 //!
+//! * `source`: where plans come from (a JSON file, a folder, the streamed `json.tar.gz`) and
+//!   the official splits ([`PlanSource`]).
+//! * `validate`: finite numbers, a safe id, ≥ 3 vertices, a matching bbox, no crossing edges.
+//! * `raster`: rasterizing with the original HouseExpo lattice rule ([`rasterize`]).
+//! * `error`: [`PlanError`], for reading, parsing, validating and rasterizing.
+//!
 //! ```no_run
 //! use houseexpo::{PlanSource, RasterOptions, Split, rasterize};
 //! let source = PlanSource::open("json.tar.gz")?.with_split(Split::Test)?;
