@@ -58,8 +58,7 @@ fn chunk_problem(body: &[u8]) -> Option<String> {
     };
     let bound = compressed
         .saturating_mul(MAX_CHUNK_RATIO)
-        .max(SMALL_CHUNK_BYTES)
-        .min(MAX_CHUNK_BYTES);
+        .clamp(SMALL_CHUNK_BYTES, MAX_CHUNK_BYTES);
     (uncompressed > bound).then(|| {
         format!(
             "a chunk claims {uncompressed} bytes from {compressed} compressed (at most {bound})"
