@@ -140,12 +140,23 @@ const TINY_TRAIN: &str = r#"{
   "log_every": 1, "sample_every": 0, "checkpoint_every": 10, "eval_every": 0
 }"#;
 
+/// The tensor payload of a sealed burnpack file: its data section, after the header
+/// (magic, version, metadata size, metadata, padded to 256 bytes) and before the seal trailer.
+/// The metadata holds per-process parameter ids; the payload holds the weights.
+fn bpk_payload(path: &Path) -> Vec<u8> {
+    let b = std::fs::read(path).unwrap();
+    let meta = u32::from_le_bytes(b[6..10].try_into().unwrap()) as usize;
+    let start = (10 + meta).div_ceil(256) * 256;
+    b[start..b.len() - ogm::io::SEAL_LEN].to_vec()
+}
+
 fn lines(p: &Path) -> usize {
     std::fs::read_to_string(p).map_or(0, |t| t.lines().count())
 }
 
-/// `kill -9` during `train` once a checkpoint exists, then `train --resume`: the same loss log
-/// and a generator that translates a map to the same floats as an uninterrupted run's.
+/// `kill -9` during `train` once a checkpoint exists, then `train --resume`: the same loss log,
+/// the same tensor payloads of the three networks, and a generator that translates a map to the
+/// same floats as an uninterrupted run's.
 #[test]
 fn train_killed_and_resumed_matches_an_uninterrupted_run() {
     let t = tempfile::tempdir().unwrap();
@@ -228,6 +239,20 @@ fn train_killed_and_resumed_matches_an_uninterrupted_run() {
             "the loss log differs after a kill at {logged} lines"
         );
         assert_eq!(translate(&out), want, "kill at {logged} lines");
+        // The optimizer files differ byte-wise between any two processes (their state is keyed
+        // by per-process parameter ids): they are compared through the losses above.
+        let nets = [
+            "generator.bpk",
+            "checkpoint/generator.bpk",
+            "checkpoint/discriminator.bpk",
+            "checkpoint/patch_f.bpk",
+        ];
+        for f in nets {
+            assert!(
+                bpk_payload(&out.join(f)) == bpk_payload(&straight.join(f)),
+                "{f}: tensor payload differs after a kill at {logged} lines"
+            );
+        }
         assert!(
             !files(&out).keys().any(|k| k.contains(".tmp")),
             "temporary files left"
