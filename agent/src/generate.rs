@@ -349,24 +349,17 @@ pub fn sample_name(plan: &str, agent: usize) -> String {
 
 /// Encode a trinary grid as an 8-bit grey PNG in the map_saver palette, top row first.
 pub fn encode_png(grid: &TrinaryGrid) -> Result<Vec<u8>, AgentError> {
-    use image::ImageEncoder;
-    let mut px = Vec::with_capacity(grid.width() * grid.height());
-    for row in grid.rows_top_down() {
-        px.extend(row.iter().map(|c| c.to_pgm()));
-    }
-    let mut out = Vec::new();
-    image::codecs::png::PngEncoder::new(&mut out)
-        .write_image(
-            &px,
-            grid.width() as u32,
-            grid.height() as u32,
-            image::ExtendedColorType::L8,
-        )
-        .map_err(|e| AgentError::Config {
+    let px: Vec<u8> = grid
+        .rows_top_down()
+        .flat_map(|row| row.iter().map(|c| c.to_pgm()))
+        .collect();
+    let what = std::path::Path::new("<sample image>");
+    ogm::io::encode_grey_png(what, grid.width(), grid.height(), &px).map_err(|e| {
+        AgentError::Config {
             key: "augment.size".into(),
             msg: format!("PNG encoding failed: {e}"),
-        })?;
-    Ok(out)
+        }
+    })
 }
 
 /// Where a sample's true free-space polygon goes: `pairedB_poly/<plan>_aNN.geojson`.

@@ -102,19 +102,17 @@ pub fn read_map_png(path: &Path) -> Result<(usize, usize, Vec<f32>), GanError> {
 
 /// Encode tensor values (top row first) as a grey PNG.
 pub fn encode_png(w: usize, h: usize, data: &[f32]) -> Result<Vec<u8>, GanError> {
-    let img = image::GrayImage::from_raw(
-        w as u32,
-        h as u32,
-        data.iter().map(|&v| tensor_to_grey(v)).collect(),
-    )
-    .ok_or_else(|| GanError::Shape(format!("{w}×{h} image from {} values", data.len())))?;
-    let mut out = std::io::Cursor::new(Vec::new());
-    img.write_to(&mut out, image::ImageFormat::Png)
-        .map_err(|e| GanError::Image {
-            path: "<png encoder>".into(),
-            msg: e.to_string(),
-        })?;
-    Ok(out.into_inner())
+    if w.checked_mul(h) != Some(data.len()) {
+        return Err(GanError::Shape(format!(
+            "{w}×{h} image from {} values",
+            data.len()
+        )));
+    }
+    let grey: Vec<u8> = data.iter().map(|&v| tensor_to_grey(v)).collect();
+    ogm::io::encode_grey_png(Path::new("<png encoder>"), w, h, &grey).map_err(|e| GanError::Image {
+        path: "<png encoder>".into(),
+        msg: e.to_string(),
+    })
 }
 
 /// Per-axis resampling weights: area (box) averaging when shrinking, bilinear with half-pixel

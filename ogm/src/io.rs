@@ -26,6 +26,7 @@ pub use map::{
 pub use out_dir::{
     Claim, LOCK, MARKER, OutDir, OutDirError, claim_out_dir, marker_kind, pid_alive, temp_file_pid,
 };
+pub use pixels::encode_grey_png;
 pub use preview::{Overlay, write_png_preview, write_png_preview_scaled};
 pub use seal::{SEAL_LEN, SealError, seal, unseal};
 

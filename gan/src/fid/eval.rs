@@ -323,12 +323,7 @@ pub fn grid_to_gray(g: &TrinaryGrid) -> Vec<u8> {
 }
 
 fn encode_png(w: usize, h: usize, px: Vec<u8>, what: &Path) -> Result<Vec<u8>, FidError> {
-    let img = image::GrayImage::from_raw(w as u32, h as u32, px)
-        .ok_or_else(|| FidError::file(what, "pixel buffer does not match the image size"))?;
-    let mut bytes = std::io::Cursor::new(Vec::new());
-    img.write_to(&mut bytes, image::ImageFormat::Png)
-        .map_err(|e| FidError::file(what, e))?;
-    Ok(bytes.into_inner())
+    ogm::io::encode_grey_png(what, w, h, &px).map_err(|e| FidError::file(what, e))
 }
 
 fn write(path: &Path, bytes: &[u8]) -> Result<(), FidError> {

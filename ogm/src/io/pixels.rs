@@ -209,6 +209,23 @@ pub(crate) fn encode_pgm(width: usize, height: usize, resolution: f64, grey: &[u
     out
 }
 
+/// A PNG of 8-bit grey pixels (top row first), e.g. a dataset image or a picture grid; `path`
+/// names the destination in errors.
+pub fn encode_grey_png(
+    path: &Path,
+    width: usize,
+    height: usize,
+    grey: &[u8],
+) -> Result<Vec<u8>, MapIoError> {
+    if width.checked_mul(height) != Some(grey.len()) {
+        return Err(MapIoError::invalid(
+            path,
+            format!("{} grey values for a {width} × {height} image", grey.len()),
+        ));
+    }
+    encode_png(path, width, height, ExtendedColorType::L8, grey)
+}
+
 /// A PNG of 8-bit grey (`L8`), grey+alpha (`La8`) or RGB (`Rgb8`) pixels.
 pub(crate) fn encode_png(
     path: &Path,
