@@ -2,6 +2,8 @@
 use std::path::Path;
 use std::process::{Command, Output};
 
+mod common;
+
 const BIN: &str = env!("CARGO_BIN_EXE_ganslam");
 
 fn run(args: &[&str]) -> Output {
@@ -283,21 +285,11 @@ fn train_agent_killed_and_resumed_matches_an_uninterrupted_run() {
     let want_cov = coverage(&straight);
     for (i, logged) in [1usize, 4].into_iter().enumerate() {
         let out = dir.path().join(format!("killed{i}"));
-        let mut child = train(&out, false)
-            .stderr(std::process::Stdio::null())
-            .spawn()
-            .unwrap();
         // Killed once the update is checkpointed (before that, the rerun is without --resume).
         let saved = out.join("checkpoint").join("state.json");
-        while updates_without_timings(&out).len() < logged || !saved.is_file() {
-            assert!(
-                child.try_wait().unwrap().is_none(),
-                "finished before the kill"
-            );
-            std::thread::sleep(std::time::Duration::from_millis(2));
-        }
-        let _ = child.kill();
-        let _ = child.wait();
+        common::kill_when(&mut train(&out, false), || {
+            updates_without_timings(&out).len() >= logged && saved.is_file()
+        });
         let o = train(&out, true).output().unwrap();
         assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
         assert_eq!(

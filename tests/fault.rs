@@ -6,6 +6,8 @@ use std::path::Path;
 use std::process::Command;
 use std::time::Duration;
 
+mod common;
+
 fn repo() -> &'static Path {
     Path::new(env!("CARGO_MANIFEST_DIR"))
 }
@@ -214,20 +216,10 @@ fn train_killed_and_resumed_matches_an_uninterrupted_run() {
     // Killed after the first and after the fourth checkpoint.
     for (i, logged) in [12usize, 45].into_iter().enumerate() {
         let out = t.path().join(format!("killed{i}"));
-        let mut child = train(&out, false)
-            .stderr(std::process::Stdio::null())
-            .spawn()
-            .unwrap();
         let saved = out.join("checkpoint").join("state.json");
-        while lines(&out.join("losses.jsonl")) < logged || !saved.is_file() {
-            assert!(
-                child.try_wait().unwrap().is_none(),
-                "finished before the kill"
-            );
-            std::thread::sleep(Duration::from_millis(2));
-        }
-        let _ = child.kill();
-        let _ = child.wait();
+        common::kill_when(&mut train(&out, false), || {
+            lines(&out.join("losses.jsonl")) >= logged && saved.is_file()
+        });
         let again = train(&out, true).output().unwrap();
         assert!(
             again.status.success(),
