@@ -3,7 +3,7 @@
 
 Full Inception-v3 weights are ~95 MB, too big to ship. Instead every parameter is a pure
 function of (seed, state-dict key, element index) -- a splitmix64 hash, computed with exact
-integer arithmetic and one rounding f64 -> f32 -- which `gan::fid::HashWeights` reproduces bit
+integer arithmetic and one rounding f64 -> f32 -- which `gan::eval::HashWeights` reproduces bit
 for bit in Rust. Only the inputs (small grey map PNGs) and pytorch-fid's 2048-d pool3 features
 are shipped.
 

@@ -2,7 +2,7 @@
 use std::path::Path;
 use std::process::Command;
 
-use gan::fid::eval::save_png;
+use gan::eval::report::save_png;
 use ogm::{Cell, Grid, GridMeta, Pose2, TrinaryGrid};
 use serde_json::{Value, json};
 

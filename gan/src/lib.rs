@@ -10,8 +10,9 @@
 //! * [`config`]: model and training presets (`configs/gan/*.json`) and their validation.
 //! * [`data`]: the `generate` dataset folders, tensor encoding, paired and registered targets.
 //! * [`curve`]: a run's loss curves as a PNG.
-//! * [`fid`]: `ganslam eval`: Fréchet distance with pytorch-fid's Inception, pixel metrics, the
-//!   floor-plan scorecard and its sets.
+//! * [`eval`]: `ganslam eval`: the Fréchet distance with pytorch-fid's Inception (`frechet`,
+//!   `inception`, `weights`), pixel metrics and the floor-plan scorecard (`report`), its sets,
+//!   real maps against plans (`real`).
 //! * CPU kernels, each beside the op it serves: [`fused`] (instance norm + ReLU, blur-pool),
 //!   [`fused_conv`] (training convs), [`winograd`] and [`direct_conv`] (inference convs).
 pub mod bootstrap;
@@ -20,7 +21,7 @@ pub mod config;
 pub mod curve;
 pub mod data;
 pub mod direct_conv;
-pub mod fid;
+pub mod eval;
 pub mod fused;
 pub mod fused_conv;
 pub mod nce;

@@ -1,9 +1,9 @@
 //! Paired metrics on crafted maps and `run_eval` on a crafted dataset.
 use std::path::Path;
 
-use gan::fid::dataset::{error_types, list_samples};
-use gan::fid::eval::{Scores, grid_to_gray, score};
-use gan::fid::{EvalOptions, FidInception, HashWeights, Subject, run_eval};
+use gan::eval::dataset::{error_types, list_samples};
+use gan::eval::report::{Scores, grid_to_gray, score};
+use gan::eval::{EvalOptions, FidInception, HashWeights, Subject, run_eval};
 use gan::{Cleaner, Generator, InitType, ModelConfig};
 use ogm::io::{MapParams, load_image_as_map};
 use ogm::{Cell, Grid, GridMeta, Pose2, TrinaryGrid};

@@ -1,5 +1,5 @@
 //! Fréchet distance: self-distance, closed-form Gaussians, and scipy's `sqrtm` route.
-use gan::fid::frechet::{
+use gan::eval::frechet::{
     FeatureStats, frechet_distance, sqrt_psd, trace_sqrt_product, trace_sqrt_product_low_rank,
 };
 use nalgebra::{DMatrix, DVector};

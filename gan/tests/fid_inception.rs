@@ -4,8 +4,8 @@ use std::cell::RefCell;
 use std::collections::BTreeMap;
 use std::path::PathBuf;
 
-use gan::fid::inception::resize_bilinear;
-use gan::fid::{FEATURE_DIM, FidInception, GrayImage, HashWeights, PthWeights, WeightSource};
+use gan::eval::inception::resize_bilinear;
+use gan::eval::{FEATURE_DIM, FidInception, GrayImage, HashWeights, PthWeights, WeightSource};
 use serde_json::Value;
 
 fn dir() -> PathBuf {
@@ -73,7 +73,7 @@ struct Recording {
 }
 
 impl WeightSource for Recording {
-    fn tensor(&self, name: &str, shape: &[usize]) -> Result<Vec<f32>, gan::fid::FidError> {
+    fn tensor(&self, name: &str, shape: &[usize]) -> Result<Vec<f32>, gan::eval::EvalError> {
         self.asked
             .borrow_mut()
             .insert(name.to_string(), shape.to_vec());

@@ -1,11 +1,11 @@
-//! `ganslam bench --what cleaning`: the scorecard's sets (`gan::fid::sets`) generated from the
+//! `ganslam bench --what cleaning`: the scorecard's sets (`gan::eval::sets`) generated from the
 //! same test-split plans, a generator evaluated on each, and one table and picture grid.
 use std::path::{Path, PathBuf};
 
 use anyhow::Context;
-use gan::fid::eval::{GroupSummary, grid_image};
-use gan::fid::sets::{SETS, table};
-use gan::fid::{EvalOptions, Subject, run_eval};
+use gan::eval::report::{GroupSummary, grid_image};
+use gan::eval::sets::{SETS, table};
+use gan::eval::{EvalOptions, Subject, run_eval};
 use houseexpo::Split;
 use ogm::io::{MapParams, load_image_as_map};
 
@@ -23,7 +23,7 @@ pub struct CleaningBench<'a> {
 pub fn run(b: &CleaningBench) -> anyhow::Result<()> {
     let dev = gan::default_device();
     let cleaner = super::clean::load_cleaner(b.model, &dev)?;
-    let mut rows: Vec<(&gan::fid::sets::BenchSet, GroupSummary)> = Vec::new();
+    let mut rows: Vec<(&gan::eval::sets::BenchSet, GroupSummary)> = Vec::new();
     let mut pictures = Vec::new();
     for set in &SETS {
         let data = b.work.join(set.preset.trim_end_matches(".json"));
@@ -76,7 +76,7 @@ pub fn run(b: &CleaningBench) -> anyhow::Result<()> {
         .collect();
     write("cleaning.json", &serde_json::to_vec_pretty(&json)?)?;
     let (w, h, px) = grid_image(&pictures, 192);
-    gan::fid::eval::save_gray_png(&b.out.join("cleaning.png"), w, h, px)?;
+    gan::eval::report::save_gray_png(&b.out.join("cleaning.png"), w, h, px)?;
     print!("{md}");
     Ok(())
 }

@@ -4,7 +4,7 @@ use std::path::PathBuf;
 
 use anyhow::Context;
 
-use gan::fid::{EvalOptions, FidInception, HashWeights, PthWeights, Subject, run_eval};
+use gan::eval::{EvalOptions, FidInception, HashWeights, PthWeights, Subject, run_eval};
 
 #[derive(clap::Args)]
 pub struct Args {

@@ -1,10 +1,10 @@
 //! `ganslam eval-real --map REAL --plan PLAN [--model M] --out DIR`: a real SLAM map (and its
 //! cleaned version) scored against a clean plan of the same building, registered by a
-//! similarity transform (`gan::fid::real`, `ogm::align`).
+//! similarity transform (`gan::eval::real`, `ogm::align`).
 use std::path::{Path, PathBuf};
 
 use anyhow::Context;
-use gan::fid::real::{RealCleaner, run_eval_real};
+use gan::eval::real::{RealCleaner, run_eval_real};
 use ogm::align::AlignOptions;
 use ogm::io::MapParams;
 use ogm::{Thresholds, TrinaryGrid};
@@ -109,7 +109,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         r.alignment.residual_cells,
         r.alignment.fit
     );
-    let line = |what: &str, s: &gan::fid::eval::Scores| {
+    let line = |what: &str, s: &gan::eval::report::Scores| {
         println!(
             "{what}: wall F1 @1 {:.3}, @2 {:.3} (recall {:.3}), false walls {:.3}, leak {:.3}, free recall (hull) {:.3}",
             s.wall_f1_1, s.wall_f1_2, s.wall_recall_2, s.false_walls, s.leak, s.free_recall_hull

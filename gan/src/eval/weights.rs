@@ -12,12 +12,12 @@ use std::path::{Path, PathBuf};
 
 use pytorch_reader::{DType, PytorchReader};
 
-use super::FidError;
+use super::EvalError;
 
 /// A named parameter store for the Inception network.
 pub trait WeightSource {
     /// The tensor `name` as f32 values (row-major) with exactly `shape`.
-    fn tensor(&self, name: &str, shape: &[usize]) -> Result<Vec<f32>, FidError>;
+    fn tensor(&self, name: &str, shape: &[usize]) -> Result<Vec<f32>, EvalError>;
     /// Human-readable origin, for reports.
     fn describe(&self) -> String;
 }
@@ -75,7 +75,7 @@ impl HashWeights {
 }
 
 impl WeightSource for HashWeights {
-    fn tensor(&self, name: &str, shape: &[usize]) -> Result<Vec<f32>, FidError> {
+    fn tensor(&self, name: &str, shape: &[usize]) -> Result<Vec<f32>, EvalError> {
         Ok(self.values(name, shape))
     }
     fn describe(&self) -> String {
@@ -91,22 +91,22 @@ pub struct PthWeights {
 
 impl PthWeights {
     /// Open `path`. Keys may carry a `module.` prefix (DataParallel saves); it is stripped.
-    pub fn open(path: &Path) -> Result<Self, FidError> {
-        let reader = PytorchReader::new(path).map_err(|e| FidError::file(path, e))?;
+    pub fn open(path: &Path) -> Result<Self, EvalError> {
+        let reader = PytorchReader::new(path).map_err(|e| EvalError::file(path, e))?;
         let tensors: HashMap<String, pytorch_reader::Tensor> = reader
             .into_tensors()
             .into_iter()
             .map(|(k, t)| (k.strip_prefix("module.").unwrap_or(&k).to_string(), t))
             .collect();
         if tensors.is_empty() {
-            return Err(FidError::file(path, "no tensors in this checkpoint"));
+            return Err(EvalError::file(path, "no tensors in this checkpoint"));
         }
         // torchvision's ImageNet Inception has the same layer names but 1000 classes and
         // different blocks; FID needs the TF 2015-12-05 port with 1008.
         if let Some(fc) = tensors.get("fc.weight")
             && fc.shape() != [1008, 2048]
         {
-            return Err(FidError::file(
+            return Err(EvalError::file(
                 path,
                 format!(
                     "fc.weight has shape {:?}, expected [1008, 2048]: this is not pytorch-fid's \
@@ -127,22 +127,22 @@ impl PthWeights {
 }
 
 impl WeightSource for PthWeights {
-    fn tensor(&self, name: &str, shape: &[usize]) -> Result<Vec<f32>, FidError> {
+    fn tensor(&self, name: &str, shape: &[usize]) -> Result<Vec<f32>, EvalError> {
         let t = self.tensors.get(name).ok_or_else(|| {
-            FidError::file(
+            EvalError::file(
                 &self.path,
                 format!("key `{name}` missing (expected shape {shape:?}); is this pytorch-fid's Inception checkpoint?"),
             )
         })?;
         if t.shape() != shape {
-            return Err(FidError::file(
+            return Err(EvalError::file(
                 &self.path,
                 format!("key `{name}` has shape {:?}, expected {shape:?}", t.shape()),
             ));
         }
         let bytes = t
             .read()
-            .map_err(|e| FidError::file(&self.path, format!("key `{name}`: {e}")))?;
+            .map_err(|e| EvalError::file(&self.path, format!("key `{name}`: {e}")))?;
         let n: usize = shape.iter().product();
         let values: Vec<f32> = match t.dtype() {
             DType::F32 => bytes
@@ -158,14 +158,14 @@ impl WeightSource for PthWeights {
                 })
                 .collect(),
             other => {
-                return Err(FidError::file(
+                return Err(EvalError::file(
                     &self.path,
                     format!("key `{name}` has dtype {other:?}, expected f32 or f64"),
                 ));
             }
         };
         if values.len() != n {
-            return Err(FidError::file(
+            return Err(EvalError::file(
                 &self.path,
                 format!("key `{name}`: read {} values, expected {n}", values.len()),
             ));

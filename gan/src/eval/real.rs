@@ -1,7 +1,7 @@
 //! `ganslam eval-real`: a real SLAM map scored against a clean plan of the same building.
 //!
 //! The plan is registered onto the map by a similarity transform ([`ogm::align`]), drawn on the
-//! map's grid, and becomes the truth the scorecard ([`super::eval::score`]) compares the raw
+//! map's grid, and becomes the truth the scorecard ([`super::report::score`]) compares the raw
 //! map, and the cleaned map when a generator is given, against.
 use std::path::Path;
 
@@ -10,8 +10,8 @@ use ogm::io::{Overlay, write_png_preview};
 use ogm::{Cell, TrinaryGrid};
 use serde::Serialize;
 
-use super::FidError;
-use super::eval::{CARD_KEYS, Scores, save_png, score};
+use super::EvalError;
+use super::report::{CARD_KEYS, Scores, save_png, score};
 use crate::clean::{CleanOptions, Cleaner};
 
 #[derive(Clone, Debug, Serialize)]
@@ -43,15 +43,15 @@ pub fn run_eval_real(
     cleaner: Option<&RealCleaner>,
     align_opts: &AlignOptions,
     out: &Path,
-) -> Result<RealReport, FidError> {
+) -> Result<RealReport, EvalError> {
     let alignment = align(map.1, plan.1, align_opts).map_err(|e| {
-        FidError::file(plan.0, format!("registering onto {}: {e}", map.0.display()))
+        EvalError::file(plan.0, format!("registering onto {}: {e}", map.0.display()))
     })?;
     let truth = warp_plan(plan.1, map.1.meta(), &alignment.map_from_plan);
-    let raw = score(map.1, map.1, &truth, 1.0).map_err(|e| FidError::file(map.0, e))?;
+    let raw = score(map.1, map.1, &truth, 1.0).map_err(|e| EvalError::file(map.0, e))?;
     let cleaned_map = cleaner.map(|c| c.cleaner.clean_with(map.1, &c.options));
     let cleaned = match &cleaned_map {
-        Some(c) => Some(score(c, map.1, &truth, 1.0).map_err(|e| FidError::file(map.0, e))?),
+        Some(c) => Some(score(c, map.1, &truth, 1.0).map_err(|e| EvalError::file(map.0, e))?),
         None => None,
     };
     save_png(&out.join("truth.png"), &truth)?;
@@ -69,10 +69,10 @@ pub fn run_eval_real(
         model: cleaner.map(|c| c.name.clone()),
     };
     let json = serde_json::to_vec_pretty(&report)
-        .map_err(|e| FidError::Dataset(format!("serialising the report: {e}")))?;
+        .map_err(|e| EvalError::Dataset(format!("serialising the report: {e}")))?;
     let write = |name: &str, bytes: &[u8]| {
         let p = out.join(name);
-        ogm::io::write_atomic(&p, bytes).map_err(|e| FidError::file(&p, e))
+        ogm::io::write_atomic(&p, bytes).map_err(|e| EvalError::file(&p, e))
     };
     write("report.json", &json)?;
     write("report.md", markdown(&report).as_bytes())?;
@@ -80,7 +80,7 @@ pub fn run_eval_real(
 }
 
 /// The map with the registered plan's walls drawn over it in red.
-fn write_overlay(path: &Path, map: &TrinaryGrid, truth: &TrinaryGrid) -> Result<(), FidError> {
+fn write_overlay(path: &Path, map: &TrinaryGrid, truth: &TrinaryGrid) -> Result<(), EvalError> {
     let meta = truth.meta();
     let walls: Vec<(f64, f64)> = truth
         .iter_cells()
@@ -96,7 +96,7 @@ fn write_overlay(path: &Path, map: &TrinaryGrid, truth: &TrinaryGrid) -> Result<
             radius: 0,
         }],
     )
-    .map_err(|e| FidError::file(path, e))
+    .map_err(|e| EvalError::file(path, e))
 }
 
 fn markdown(r: &RealReport) -> String {

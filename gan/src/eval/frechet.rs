@@ -12,7 +12,7 @@
 //! n×n matrix instead of two of d×d. Both routes are tested to agree.
 use nalgebra::{DMatrix, DVector, SymmetricEigen};
 
-use super::FidError;
+use super::EvalError;
 
 /// Mean and (unbiased, N−1) covariance of a feature set, as `numpy.cov(rowvar=False)`.
 #[derive(Clone, Debug, PartialEq)]
@@ -28,28 +28,28 @@ pub struct FeatureStats {
 
 impl FeatureStats {
     /// Statistics of `rows` feature vectors of equal length (at least two rows).
-    pub fn from_rows<R: AsRef<[f32]>>(rows: &[R]) -> Result<Self, FidError> {
+    pub fn from_rows<R: AsRef<[f32]>>(rows: &[R]) -> Result<Self, EvalError> {
         let n = rows.len();
         if n < 2 {
-            return Err(FidError::Features(format!(
+            return Err(EvalError::Features(format!(
                 "need at least 2 feature vectors for a covariance, got {n}"
             )));
         }
         let d = rows[0].as_ref().len();
         if d == 0 {
-            return Err(FidError::Features("feature vectors are empty".into()));
+            return Err(EvalError::Features("feature vectors are empty".into()));
         }
         let mut x = DMatrix::<f64>::zeros(n, d);
         for (i, r) in rows.iter().enumerate() {
             let r = r.as_ref();
             if r.len() != d {
-                return Err(FidError::Features(format!(
+                return Err(EvalError::Features(format!(
                     "feature vector {i} has {} values, expected {d} like vector 0",
                     r.len()
                 )));
             }
             if let Some(j) = r.iter().position(|v| !v.is_finite()) {
-                return Err(FidError::Features(format!(
+                return Err(EvalError::Features(format!(
                     "feature vector {i} value {j} is not finite ({})",
                     r[j]
                 )));
@@ -136,10 +136,10 @@ pub fn trace_sqrt_product_low_rank(a: &DMatrix<f64>, b: &DMatrix<f64>) -> f64 {
 }
 
 /// The Fréchet distance d² between the Gaussians (μ₁, Σ₁) and (μ₂, Σ₂).
-pub fn frechet_distance(a: &FeatureStats, b: &FeatureStats) -> Result<f64, FidError> {
+pub fn frechet_distance(a: &FeatureStats, b: &FeatureStats) -> Result<f64, EvalError> {
     let d = a.dim();
     if b.dim() != d || a.cov.shape() != (d, d) || b.cov.shape() != (d, d) {
-        return Err(FidError::Features(format!(
+        return Err(EvalError::Features(format!(
             "feature statistics disagree in dimension: {} (cov {:?}) vs {} (cov {:?})",
             d,
             a.cov.shape(),
@@ -156,7 +156,7 @@ pub fn frechet_distance(a: &FeatureStats, b: &FeatureStats) -> Result<f64, FidEr
     };
     let dist = diff.dot(&diff) + a.cov.trace() + b.cov.trace() - 2.0 * tr;
     if !dist.is_finite() {
-        return Err(FidError::Features(format!(
+        return Err(EvalError::Features(format!(
             "Fréchet distance is not finite ({dist}); are the features finite?"
         )));
     }

@@ -1,6 +1,6 @@
 //! The scorecard's benchmark sets: one set per SLAM error plus the two headline sets, the
 //! score each error is judged by, and the table `ganslam bench --what cleaning` writes.
-use super::eval::{CARD_KEYS, GroupSummary};
+use super::report::{CARD_KEYS, GroupSummary};
 
 /// A benchmark set: its generator preset (in `configs/generate/`) and the scores its error is
 /// judged by.

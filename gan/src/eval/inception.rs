@@ -14,7 +14,7 @@ use burn::tensor::module::{adaptive_avg_pool2d, avg_pool2d, conv2d, max_pool2d};
 use burn::tensor::ops::{AvgPoolOptions, ConvOptions, MaxPoolOptions};
 use burn::tensor::{Device, Tensor, TensorData};
 
-use super::FidError;
+use super::EvalError;
 use super::weights::WeightSource;
 
 /// The network's input side.
@@ -46,7 +46,7 @@ impl Loader<'_> {
         k: [usize; 2],
         stride: usize,
         pad: [usize; 2],
-    ) -> Result<BasicConv, FidError> {
+    ) -> Result<BasicConv, EvalError> {
         let mut w = self
             .src
             .tensor(&format!("{name}.conv.weight"), &[cout, cin, k[0], k[1]])?;
@@ -61,7 +61,7 @@ impl Loader<'_> {
         let mut bias = Vec::with_capacity(cout);
         for o in 0..cout {
             if var[o] < 0.0 || !var[o].is_finite() {
-                return Err(FidError::Weights(format!(
+                return Err(EvalError::Weights(format!(
                     "{name}.bn.running_var[{o}] = {}, expected a finite value >= 0",
                     var[o]
                 )));
@@ -79,7 +79,7 @@ impl Loader<'_> {
             pad,
         })
     }
-    fn c1(&self, name: &str, cin: usize, cout: usize) -> Result<BasicConv, FidError> {
+    fn c1(&self, name: &str, cin: usize, cout: usize) -> Result<BasicConv, EvalError> {
         self.conv(name, cin, cout, [1, 1], 1, [0, 0])
     }
 }
@@ -119,7 +119,7 @@ struct BlockA {
 }
 
 impl BlockA {
-    fn load(l: &Loader, n: &str, cin: usize, pool_features: usize) -> Result<Self, FidError> {
+    fn load(l: &Loader, n: &str, cin: usize, pool_features: usize) -> Result<Self, EvalError> {
         Ok(BlockA {
             b1x1: l.c1(&format!("{n}.branch1x1"), cin, 64)?,
             b5x5_1: l.c1(&format!("{n}.branch5x5_1"), cin, 48)?,
@@ -151,7 +151,7 @@ struct BlockB {
 }
 
 impl BlockB {
-    fn load(l: &Loader, n: &str, cin: usize) -> Result<Self, FidError> {
+    fn load(l: &Loader, n: &str, cin: usize) -> Result<Self, EvalError> {
         Ok(BlockB {
             b3x3: l.conv(&format!("{n}.branch3x3"), cin, 384, [3, 3], 2, [0, 0])?,
             dbl_1: l.c1(&format!("{n}.branch3x3dbl_1"), cin, 64)?,
@@ -177,7 +177,7 @@ struct BlockC {
 }
 
 impl BlockC {
-    fn load(l: &Loader, n: &str, cin: usize, c7: usize) -> Result<Self, FidError> {
+    fn load(l: &Loader, n: &str, cin: usize, c7: usize) -> Result<Self, EvalError> {
         let row = |name: &str, i: usize, o: usize| {
             l.conv(&format!("{n}.{name}"), i, o, [1, 7], 1, [0, 3])
         };
@@ -218,7 +218,7 @@ struct BlockD {
 }
 
 impl BlockD {
-    fn load(l: &Loader, n: &str, cin: usize) -> Result<Self, FidError> {
+    fn load(l: &Loader, n: &str, cin: usize) -> Result<Self, EvalError> {
         Ok(BlockD {
             b3x3: [
                 l.c1(&format!("{n}.branch3x3_1"), cin, 192)?,
@@ -255,7 +255,7 @@ struct BlockE {
 }
 
 impl BlockE {
-    fn load(l: &Loader, n: &str, cin: usize, max_pool: bool) -> Result<Self, FidError> {
+    fn load(l: &Loader, n: &str, cin: usize, max_pool: bool) -> Result<Self, EvalError> {
         let f = |s: &str| format!("{n}.{s}");
         Ok(BlockE {
             b1x1: l.c1(&f("branch1x1"), cin, 320)?,
@@ -308,7 +308,7 @@ pub struct FidInception {
 
 impl FidInception {
     /// Build the network from `src` (pytorch-fid's state-dict key names) on `dev`.
-    pub fn load(src: &dyn WeightSource, dev: &Device) -> Result<Self, FidError> {
+    pub fn load(src: &dyn WeightSource, dev: &Device) -> Result<Self, EvalError> {
         let dev = dev.clone().inner();
         let l = Loader { src, dev: &dev };
         Ok(FidInception {
@@ -367,7 +367,7 @@ impl FidInception {
 
     /// pool3 features of grey images, read as pytorch-fid reads a PNG: PIL `convert('RGB')`
     /// (three equal channels), `ToTensor` (value / 255), then its resize and [−1, 1] scaling.
-    pub fn features_gray(&self, images: &[GrayImage<'_>]) -> Result<Vec<Vec<f32>>, FidError> {
+    pub fn features_gray(&self, images: &[GrayImage<'_>]) -> Result<Vec<Vec<f32>>, EvalError> {
         if images.is_empty() {
             return Ok(Vec::new());
         }
@@ -391,7 +391,7 @@ impl FidInception {
             .into_data()
             .convert::<f32>()
             .try_into_vec::<f32>()
-            .map_err(|e| FidError::Features(format!("reading features back: {e:?}")))?;
+            .map_err(|e| EvalError::Features(format!("reading features back: {e:?}")))?;
         Ok(f.chunks(FEATURE_DIM).map(|c| c.to_vec()).collect())
     }
 }
@@ -405,9 +405,9 @@ pub struct GrayImage<'a> {
 }
 
 impl GrayImage<'_> {
-    fn check(&self) -> Result<&[u8], FidError> {
+    fn check(&self) -> Result<&[u8], EvalError> {
         if self.width == 0 || self.height == 0 || self.pixels.len() != self.width * self.height {
-            return Err(FidError::Features(format!(
+            return Err(EvalError::Features(format!(
                 "image {}×{} has {} pixels",
                 self.width,
                 self.height,

@@ -9,7 +9,7 @@ use std::path::{Path, PathBuf};
 
 use serde_json::Value;
 
-use super::FidError;
+use super::EvalError;
 
 /// Coverage below this counts as the paper's "incomplete observations" error.
 pub const INCOMPLETE_COVERAGE: f64 = 0.95;
@@ -89,9 +89,9 @@ fn split_dir(data: &Path, split: &str, domain: &str) -> PathBuf {
 
 /// The samples of `split` ("train" or "test"), sorted by name; those whose files are missing
 /// are skipped (a killed generator run), as the generator's own reader does.
-pub fn list_samples(data: &Path, split: &str) -> Result<Vec<Sample>, FidError> {
+pub fn list_samples(data: &Path, split: &str) -> Result<Vec<Sample>, EvalError> {
     if split != "train" && split != "test" {
-        return Err(FidError::Dataset(format!(
+        return Err(EvalError::Dataset(format!(
             "split `{split}`: expected `train` or `test`"
         )));
     }
@@ -103,7 +103,7 @@ pub fn list_samples(data: &Path, split: &str) -> Result<Vec<Sample>, FidError> {
     };
     out.sort_by(|a, b| a.name.cmp(&b.name));
     if out.is_empty() {
-        return Err(FidError::Dataset(format!(
+        return Err(EvalError::Dataset(format!(
             "{}: no {split} samples (expected {split}A/*.png with a pairedB/ partner)",
             data.display()
         )));
@@ -111,14 +111,14 @@ pub fn list_samples(data: &Path, split: &str) -> Result<Vec<Sample>, FidError> {
     Ok(out)
 }
 
-fn from_manifest(data: &Path, manifest: &Path, split: &str) -> Result<Vec<Sample>, FidError> {
-    let text = std::fs::read_to_string(manifest).map_err(|e| FidError::file(manifest, e))?;
+fn from_manifest(data: &Path, manifest: &Path, split: &str) -> Result<Vec<Sample>, EvalError> {
+    let text = std::fs::read_to_string(manifest).map_err(|e| EvalError::file(manifest, e))?;
     let mut out = Vec::new();
     for (i, line) in text.lines().enumerate() {
         if line.trim().is_empty() {
             continue;
         }
-        let at = |msg: String| FidError::file(manifest, format!("line {}: {msg}", i + 1));
+        let at = |msg: String| EvalError::file(manifest, format!("line {}: {msg}", i + 1));
         let v: Value = serde_json::from_str(line).map_err(|e| at(format!("not JSON: {e}")))?;
         let s = |k: &str| v.get(k).and_then(Value::as_str);
         let name = s("name").ok_or_else(|| at("missing string key `name`".into()))?;
@@ -158,8 +158,8 @@ fn from_manifest(data: &Path, manifest: &Path, split: &str) -> Result<Vec<Sample
     Ok(out)
 }
 
-fn pngs(dir: &Path) -> Result<Vec<PathBuf>, FidError> {
-    let rd = std::fs::read_dir(dir).map_err(|e| FidError::file(dir, e))?;
+fn pngs(dir: &Path) -> Result<Vec<PathBuf>, EvalError> {
+    let rd = std::fs::read_dir(dir).map_err(|e| EvalError::file(dir, e))?;
     let mut v: Vec<PathBuf> = rd
         .filter_map(|e| e.ok().map(|e| e.path()))
         .filter(|p| p.extension().is_some_and(|x| x.eq_ignore_ascii_case("png")))
@@ -168,7 +168,7 @@ fn pngs(dir: &Path) -> Result<Vec<PathBuf>, FidError> {
     Ok(v)
 }
 
-fn from_folders(data: &Path, split: &str) -> Result<Vec<Sample>, FidError> {
+fn from_folders(data: &Path, split: &str) -> Result<Vec<Sample>, EvalError> {
     let paired = data.join("pairedB");
     let mut out = Vec::new();
     for input in pngs(&split_dir(data, split, "A"))? {
@@ -195,11 +195,11 @@ fn from_folders(data: &Path, split: &str) -> Result<Vec<Sample>, FidError> {
 }
 
 /// The clean maps of `split` that FID compares against (`<split>B/*.png`, sorted).
-pub fn reference_images(data: &Path, split: &str) -> Result<Vec<PathBuf>, FidError> {
+pub fn reference_images(data: &Path, split: &str) -> Result<Vec<PathBuf>, EvalError> {
     let dir = split_dir(data, split, "B");
     let v = pngs(&dir)?;
     if v.is_empty() {
-        return Err(FidError::file(
+        return Err(EvalError::file(
             &dir,
             "no PNG files (the clean maps FID compares against)",
         ));

@@ -15,7 +15,7 @@ use rand_chacha::ChaCha8Rng;
 use serde::Serialize;
 
 use super::dataset::{Sample, list_samples, reference_images};
-use super::{FeatureStats, FidError, FidInception, GrayImage, frechet_distance};
+use super::{EvalError, FeatureStats, FidInception, GrayImage, frechet_distance};
 use crate::clean::{CleanOptions, Cleaner};
 
 /// What is scored.
@@ -173,12 +173,12 @@ pub fn score(
     input: &TrinaryGrid,
     truth: &TrinaryGrid,
     tol: f64,
-) -> Result<Scores, FidError> {
+) -> Result<Scores, EvalError> {
     let mask = known_mask(truth);
     let opts = MetricsOptions {
         boundary_tolerance_cells: tol,
     };
-    let bad = |e: ogm::metrics::MetricsError| FidError::Dataset(e.to_string());
+    let bad = |e: ogm::metrics::MetricsError| EvalError::Dataset(e.to_string());
     let m = compare(pred, truth, Some(&mask), &opts).map_err(bad)?;
     let c = scorecard(pred, input, truth).map_err(bad)?;
     Ok(Scores {
@@ -293,25 +293,27 @@ fn load_time(
     s: &Sample,
     input: &TrinaryGrid,
     subject: &Subject,
-) -> Result<Option<ProbGrid>, FidError> {
+) -> Result<Option<ProbGrid>, EvalError> {
     let reads = matches!(subject, Subject::Model { cleaner, use_time: true, .. } if cleaner.model().time_channel);
     match &s.time {
         Some(p) if reads => load_time_png(p, input.meta())
             .map(Some)
-            .map_err(|e| FidError::Dataset(e.to_string())),
+            .map_err(|e| EvalError::Dataset(e.to_string())),
         _ => Ok(None),
     }
 }
 
-fn load_grid(s: &Sample, p: &Path) -> Result<TrinaryGrid, FidError> {
+fn load_grid(s: &Sample, p: &Path) -> Result<TrinaryGrid, EvalError> {
     load_image_as_map(p, &MapParams::new(s.resolution))
         .map(|m| m.to_trinary())
-        .map_err(|e| FidError::Dataset(e.to_string()))
+        .map_err(|e| EvalError::Dataset(e.to_string()))
 }
 
 /// Grey bytes of an image file, as pytorch-fid would read a grey PNG.
-fn load_gray(p: &Path) -> Result<(usize, usize, Vec<u8>), FidError> {
-    let img = image::open(p).map_err(|e| FidError::file(p, e))?.to_luma8();
+fn load_gray(p: &Path) -> Result<(usize, usize, Vec<u8>), EvalError> {
+    let img = image::open(p)
+        .map_err(|e| EvalError::file(p, e))?
+        .to_luma8();
     Ok((img.width() as usize, img.height() as usize, img.into_raw()))
 }
 
@@ -322,12 +324,12 @@ pub fn grid_to_gray(g: &TrinaryGrid) -> Vec<u8> {
         .collect()
 }
 
-fn encode_png(w: usize, h: usize, px: Vec<u8>, what: &Path) -> Result<Vec<u8>, FidError> {
-    ogm::io::encode_grey_png(what, w, h, &px).map_err(|e| FidError::file(what, e))
+fn encode_png(w: usize, h: usize, px: Vec<u8>, what: &Path) -> Result<Vec<u8>, EvalError> {
+    ogm::io::encode_grey_png(what, w, h, &px).map_err(|e| EvalError::file(what, e))
 }
 
-fn write(path: &Path, bytes: &[u8]) -> Result<(), FidError> {
-    write_atomic(path, bytes).map_err(|e| FidError::file(path, e))
+fn write(path: &Path, bytes: &[u8]) -> Result<(), EvalError> {
+    write_atomic(path, bytes).map_err(|e| EvalError::file(path, e))
 }
 
 /// Batches grey images through the Inception network.
@@ -339,14 +341,14 @@ struct FeatureSink<'a> {
 }
 
 impl FeatureSink<'_> {
-    fn push(&mut self, img: (usize, usize, Vec<u8>)) -> Result<(), FidError> {
+    fn push(&mut self, img: (usize, usize, Vec<u8>)) -> Result<(), EvalError> {
         self.pending.push(img);
         if self.pending.len() >= self.batch {
             self.flush()?;
         }
         Ok(())
     }
-    fn flush(&mut self) -> Result<(), FidError> {
+    fn flush(&mut self) -> Result<(), EvalError> {
         if self.pending.is_empty() {
             return Ok(());
         }
@@ -364,7 +366,7 @@ impl FeatureSink<'_> {
         self.pending.clear();
         Ok(())
     }
-    fn finish(mut self) -> Result<Vec<Vec<f32>>, FidError> {
+    fn finish(mut self) -> Result<Vec<Vec<f32>>, EvalError> {
         self.flush()?;
         Ok(self.rows)
     }
@@ -390,9 +392,9 @@ pub fn run_eval(
     inception: Option<&FidInception>,
     out: &Path,
     progress: &mut dyn FnMut(&str, usize, usize),
-) -> Result<EvalReport, FidError> {
+) -> Result<EvalReport, EvalError> {
     if opts.n == 0 {
-        return Err(FidError::Dataset("--n must be at least 1".into()));
+        return Err(EvalError::Dataset("--n must be at least 1".into()));
     }
     let all = list_samples(&opts.data, &opts.split)?;
     let samples: Vec<Sample> = pick(all.len(), opts.n, opts.seed)
@@ -416,7 +418,7 @@ pub fn run_eval(
         let input = load_grid(s, &s.input)?;
         let truth = load_grid(s, &s.truth)?;
         if (input.width(), input.height()) != (truth.width(), truth.height()) {
-            return Err(FidError::file(
+            return Err(EvalError::file(
                 &s.truth,
                 format!(
                     "{}×{} but the input {} is {}×{}; expected the same size",
@@ -431,11 +433,11 @@ pub fn run_eval(
         let time = load_time(s, &input, subject)?;
         let output = subject.apply(&input, time.as_ref());
         let in_scores =
-            score(&input, &input, &truth, tol).map_err(|e| FidError::file(&s.input, e))?;
+            score(&input, &input, &truth, tol).map_err(|e| EvalError::file(&s.input, e))?;
         let out_scores = if baseline {
             in_scores
         } else {
-            score(&output, &input, &truth, tol).map_err(|e| FidError::file(&s.input, e))?
+            score(&output, &input, &truth, tol).map_err(|e| EvalError::file(&s.input, e))?
         };
         if let Some(f) = in_feats.as_mut() {
             f.push(load_gray(&s.input)?)?;
@@ -504,7 +506,7 @@ pub fn run_eval(
     };
 
     let overall =
-        summarize(&results).ok_or_else(|| FidError::Dataset("no samples were scored".into()))?;
+        summarize(&results).ok_or_else(|| EvalError::Dataset("no samples were scored".into()))?;
     let by_error_type = group_by(&results, |r| {
         r.error_types.iter().map(|t| t.to_string()).collect()
     });
@@ -569,7 +571,7 @@ pub fn run_eval(
         samples: results,
     };
     let json = serde_json::to_vec_pretty(&report)
-        .map_err(|e| FidError::Dataset(format!("serialising the report: {e}")))?;
+        .map_err(|e| EvalError::Dataset(format!("serialising the report: {e}")))?;
     write(&out.join("report.json"), &json)?;
     write(&out.join("report.md"), markdown(&report).as_bytes())?;
     Ok(report)
@@ -622,12 +624,12 @@ pub fn grid_image(rows: &[[TrinaryGrid; 3]], tile: usize) -> (usize, usize, Vec<
 }
 
 /// Write grey pixels (top row first) as an 8-bit PNG, atomically.
-pub fn save_gray_png(path: &Path, w: usize, h: usize, px: Vec<u8>) -> Result<(), FidError> {
+pub fn save_gray_png(path: &Path, w: usize, h: usize, px: Vec<u8>) -> Result<(), EvalError> {
     write(path, &encode_png(w, h, px, path)?)
 }
 
 /// Write a grid as an 8-bit grey PNG in the map_saver palette (top row first), atomically.
-pub fn save_png(path: &Path, g: &TrinaryGrid) -> Result<(), FidError> {
+pub fn save_png(path: &Path, g: &TrinaryGrid) -> Result<(), EvalError> {
     write(
         path,
         &encode_png(g.width(), g.height(), grid_to_gray(g), path)?,
