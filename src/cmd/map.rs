@@ -451,15 +451,14 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             "| ganslam map | {:.4} | {:.3} |",
             r.abs_trans, r.abs_rot_deg
         );
-        println!("| Graph Mapping (Kümmerle 2009) | 0.031 ± 0.026 | 1.3 ± 4.7 |");
-        println!("| Cartographer (Hess 2016) | 0.0229 ± 0.0239 | 0.453 ± 1.335 |");
         println!(
-            "| speed | {:.2} s for {:.0} s of log: {:.0}× real time ({} threads) | Cartographer 15× |",
+            "| speed | {:.2} s for {:.0} s of log: {:.0}× real time ({} threads) | |",
             map_s,
             duration,
             duration / map_s.max(1e-9),
             rayon::current_num_threads()
         );
+        println!("(published figures for comparison: docs/benchmarks/mapper.md)");
         report["relations"] = serde_json::json!({
             "matched": r.matched, "total": r.total,
             "abs_trans_mean": r.abs_trans.mean, "abs_trans_std": r.abs_trans.std,
