@@ -29,6 +29,13 @@ const MAX_CHUNK_BYTES: u64 = 1 << 31;
 const SMALL_CHUNK_BYTES: u64 = 1 << 24;
 const OP_CHUNK: u8 = 0x06;
 
+/// The most uncompressed bytes `compressed` bytes may claim.
+fn max_uncompressed(compressed: u64) -> u64 {
+    compressed
+        .saturating_mul(MAX_CHUNK_RATIO)
+        .clamp(SMALL_CHUNK_BYTES, MAX_CHUNK_BYTES)
+}
+
 fn u64_at(b: &[u8], at: usize) -> Option<u64> {
     Some(u64::from_le_bytes(
         b.get(at..at.checked_add(8)?)?.try_into().ok()?,
@@ -56,9 +63,7 @@ fn chunk_problem(body: &[u8]) -> Option<String> {
     let Some((_, compressed)) = compressed else {
         return Some("a chunk whose records run past it".into());
     };
-    let bound = compressed
-        .saturating_mul(MAX_CHUNK_RATIO)
-        .clamp(SMALL_CHUNK_BYTES, MAX_CHUNK_BYTES);
+    let bound = max_uncompressed(compressed);
     (uncompressed > bound).then(|| {
         format!(
             "a chunk claims {uncompressed} bytes from {compressed} compressed (at most {bound})"
@@ -118,9 +123,7 @@ struct Records<'a> {
 
 impl<'a> Records<'a> {
     fn new(bytes: &'a [u8]) -> Self {
-        let limit = (bytes.len() as u64)
-            .saturating_mul(MAX_CHUNK_RATIO)
-            .clamp(SMALL_CHUNK_BYTES, MAX_CHUNK_BYTES);
+        let limit = max_uncompressed(bytes.len() as u64);
         let options = mcap::sans_io::LinearReaderOptions::default()
             .with_skip_end_magic(true)
             .with_record_length_limit(limit as usize);
@@ -162,10 +165,6 @@ impl<'a> Records<'a> {
                     self.channels.insert(c.id, info);
                 }
                 Ok(Record::Message { header, data }) => {
-                    if !self.channels.contains_key(&header.channel_id) {
-                        let why = format!("a message on unknown channel {}", header.channel_id);
-                        return Next::End(Some(why));
-                    }
                     return Next::Message {
                         channel: header.channel_id,
                         log_time_ns: header.log_time,
@@ -203,7 +202,7 @@ pub fn read(
             Next::End(why) => break why,
         };
         let Some(ch) = records.channels.get(&channel) else {
-            continue;
+            break Some(format!("a message on unknown channel {channel}"));
         };
         let topic = &ch.topic;
         let k = *index.entry(topic.clone()).or_insert_with(|| {
