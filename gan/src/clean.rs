@@ -3,7 +3,9 @@
 //! `resize` mode: confidence filter → floating-cell removal → resize to the model size
 //! (remembering H×W) → generator → resize back → round to trinary. `tiled` mode runs the
 //! generator over overlapping model-size tiles at native resolution and blends them with a
-//! tent window, so large buildings are not squeezed. Resolution and origin are kept.
+//! tent window, so large buildings are not squeezed. Resolution and origin are kept. After
+//! the generator, the output stays within reach of what was observed, leaks through glass are
+//! cut and furniture shadows filled ([`edits`]).
 use std::path::Path;
 
 use burn::tensor::{Device, Tensor, TensorData};
@@ -14,6 +16,12 @@ use crate::config::{InitType, ModelConfig};
 use crate::data::{input_planes, resize, time_image};
 use crate::nets::Generator;
 use crate::train::load_module;
+
+mod edits;
+pub use edits::{
+    DEFAULT_FILL_HOLES_M2, DEFAULT_LEAK_CUT, LeakCut, cut_leaks, fill_enclosed_unknown,
+    remove_floating,
+};
 
 /// A tile waiting for the generator: its corner (x, y), map values and time plane.
 type PendingTile = (usize, usize, Vec<f32>, Option<Vec<f32>>);
@@ -52,6 +60,10 @@ pub struct CleanOptions {
     /// ([`fill_enclosed_unknown`]): the shadows behind furniture, which a floor plan draws as
     /// floor. `None` leaves them.
     pub fill_holes_m2: Option<f64>,
+    /// After the generator, before the shadow fill: free regions cut off by walls and rimmed
+    /// mostly by unknown become unknown ([`cut_leaks`]): rays through glass and open doors.
+    /// `None` leaves them.
+    pub cut_leaks: Option<LeakCut>,
 }
 
 impl Default for CleanOptions {
@@ -63,91 +75,9 @@ impl Default for CleanOptions {
             overlap: 0.5,
             reach: Some(3),
             fill_holes_m2: Some(DEFAULT_FILL_HOLES_M2),
+            cut_leaks: Some(DEFAULT_LEAK_CUT),
         }
     }
-}
-
-/// The largest unknown pocket filled by default (m²): the joined shadows of a few desks; an unexplored room is not filled whatever its size, as its rim is walls.
-pub const DEFAULT_FILL_HOLES_M2: f64 = 12.0;
-
-/// Unknown 8-connected components that do not touch the map's border, have at most
-/// `max_cells` cells, and whose 4-neighbour rim is at least a quarter free, become free. An
-/// unknown pocket inside known space is what the laser could not see behind an obstacle
-/// (border-touching unknown is the unexplored rest of the world; a pocket rimmed only by
-/// walls is the inside of a pillar or a closed room and stays).
-pub fn fill_enclosed_unknown(grid: &TrinaryGrid, max_cells: usize) -> TrinaryGrid {
-    let (w, h) = (grid.width(), grid.height());
-    let mut out = grid.clone();
-    let mut seen = vec![false; w * h];
-    let cell = |i: usize| grid.data()[i];
-    let mut stack = Vec::new();
-    let mut comp = Vec::new();
-    for start in 0..w * h {
-        if seen[start] || cell(start) != Cell::Unknown {
-            continue;
-        }
-        seen[start] = true;
-        stack.push(start);
-        comp.clear();
-        let (mut border, mut rim_free, mut rim) = (false, 0usize, 0usize);
-        while let Some(i) = stack.pop() {
-            comp.push(i);
-            let (x, y) = ((i % w) as i64, (i / w) as i64);
-            for dy in -1..=1i64 {
-                for dx in -1..=1i64 {
-                    let (nx, ny) = (x + dx, y + dy);
-                    if nx < 0 || ny < 0 || nx >= w as i64 || ny >= h as i64 {
-                        border = true;
-                        continue;
-                    }
-                    let j = ny as usize * w + nx as usize;
-                    match cell(j) {
-                        Cell::Unknown if !seen[j] => {
-                            seen[j] = true;
-                            stack.push(j);
-                        }
-                        Cell::Unknown => {}
-                        c if dx == 0 || dy == 0 => {
-                            rim += 1;
-                            rim_free += (c == Cell::Free) as usize;
-                        }
-                        _ => {}
-                    }
-                }
-            }
-        }
-        if !border && comp.len() <= max_cells && 4 * rim_free >= rim {
-            for &i in &comp {
-                out.data_mut()[i] = Cell::Free;
-            }
-        }
-    }
-    out
-}
-
-/// Floating-cell removal: known cells with `<= max_equal` 4-neighbours of their own class
-/// become unknown (computed from the input, in one pass; out-of-map neighbours do not count).
-pub fn remove_floating(grid: &TrinaryGrid, max_equal: usize) -> TrinaryGrid {
-    let mut out = grid.clone();
-    let (w, h) = (grid.width() as i64, grid.height() as i64);
-    for iy in 0..h {
-        for ix in 0..w {
-            let Some(&c) = grid.get_i(ix, iy) else {
-                continue;
-            };
-            if c == Cell::Unknown {
-                continue;
-            }
-            let same = [(1, 0), (-1, 0), (0, 1), (0, -1)]
-                .iter()
-                .filter(|(dx, dy)| grid.get_i(ix + dx, iy + dy) == Some(&c))
-                .count();
-            if same <= max_equal {
-                out.set(ix as usize, iy as usize, Cell::Unknown);
-            }
-        }
-    }
-    out
 }
 
 /// Grid → tensor values, top row first (the image orientation the model was trained on).
@@ -323,7 +253,10 @@ impl Cleaner {
             }
             None => out,
         };
-        let cleaned = image_to_grid(&out, grid);
+        let mut cleaned = image_to_grid(&out, grid);
+        if let Some(p) = &opts.cut_leaks {
+            cleaned = cut_leaks(&cleaned, p);
+        }
         match opts.fill_holes_m2 {
             Some(a) if a > 0.0 => {
                 let cells = a / (grid.resolution() * grid.resolution());
@@ -472,63 +405,5 @@ mod resize_tests {
         // Unknown stays unknown where the generator says so.
         let up = resize_classes(&[0.0, 0.0], 2, 1, 4, 1);
         assert_eq!(up, vec![0.0; 4]);
-    }
-}
-
-#[cfg(test)]
-mod fill_tests {
-    use super::fill_enclosed_unknown;
-    use ogm::{Cell, GridMeta, Pose2, TrinaryGrid};
-
-    /// A 12 × 8 room: walls on its rim, free inside, unknown left of x = 1 (the outside).
-    fn room(rows: &[&str]) -> TrinaryGrid {
-        let h = rows.len();
-        let w = rows[0].len();
-        let cells = rows
-            .iter()
-            .rev()
-            .flat_map(|r| {
-                r.chars().map(|c| match c {
-                    '#' => Cell::Occupied,
-                    '.' => Cell::Free,
-                    _ => Cell::Unknown,
-                })
-            })
-            .collect();
-        let meta = GridMeta::new(w, h, 0.05, Pose2::new(0.0, 0.0, 0.0));
-        TrinaryGrid::from_vec(meta, cells).unwrap()
-    }
-
-    #[test]
-    fn shadows_fill_but_the_outside_and_walled_pockets_stay() {
-        let g = room(&[
-            "????????????",
-            "?##########?",
-            "?#..##....#?",
-            "?#..#?#.?.#?",
-            "?#..##..?.#?",
-            "?#........#?",
-            "?##########?",
-            "????????????",
-        ]);
-        let f = fill_enclosed_unknown(&g, 10);
-        let at = |x: usize, y_from_top: usize| *f.get(x, 7 - y_from_top).unwrap();
-        // A shadow with a free rim (x = 8, rows 3–4) becomes floor.
-        assert_eq!(at(8, 3), Cell::Free);
-        assert_eq!(at(8, 4), Cell::Free);
-        // The pocket inside the pillar (x = 5, row 3: walls all round) stays unknown.
-        assert_eq!(at(5, 3), Cell::Unknown);
-        // The border-touching outside stays unknown.
-        assert_eq!(at(0, 0), Cell::Unknown);
-        // A pocket larger than the limit stays.
-        let f = fill_enclosed_unknown(&g, 1);
-        assert_eq!(*f.get(8, 7 - 3).unwrap(), Cell::Unknown);
-        // Known cells never change.
-        let f = fill_enclosed_unknown(&g, 10);
-        for (a, b) in g.data().iter().zip(f.data()) {
-            if *a != Cell::Unknown {
-                assert_eq!(a, b);
-            }
-        }
     }
 }

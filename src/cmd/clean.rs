@@ -62,6 +62,11 @@ pub struct CleanFlags {
     /// partly free rim become floor (furniture shadows); 0 turns it off.
     #[arg(long, default_value_t = gan::clean::DEFAULT_FILL_HOLES_M2, value_parser = fill_area)]
     fill_holes: f64,
+    /// After the generator, free regions cut off by walls whose rim is walls for less than this
+    /// share (the rest unknown) become unknown: rays through glass and open doors, outside
+    /// the building. 0 turns it off.
+    #[arg(long, default_value_t = gan::clean::DEFAULT_LEAK_CUT.min_wall_share, value_parser = wall_share)]
+    cut_leaks: f64,
 }
 
 impl CleanFlags {
@@ -80,6 +85,10 @@ impl CleanFlags {
             reach: (!self.no_reach).then_some(self.reach),
             overlap: self.overlap,
             fill_holes_m2: (self.fill_holes > 0.0).then_some(self.fill_holes),
+            cut_leaks: (self.cut_leaks > 0.0).then_some(gan::clean::LeakCut {
+                min_wall_share: self.cut_leaks,
+                ..gan::clean::DEFAULT_LEAK_CUT
+            }),
             ..CleanOptions::default()
         }
     }
@@ -90,6 +99,17 @@ fn fill_area(s: &str) -> Result<f64, String> {
     let v: f64 = s.parse().map_err(|e| format!("{s:?}: {e}"))?;
     if !(0.0..=10_000.0).contains(&v) {
         return Err(format!("{v} m²: expected 0 (off) to 10000"));
+    }
+    Ok(v)
+}
+
+/// `--cut-leaks`: a share from 0 (off) to 1.
+fn wall_share(s: &str) -> Result<f64, String> {
+    let v: f64 = s.parse().map_err(|e| format!("{s:?}: {e}"))?;
+    if !(0.0..=1.0).contains(&v) {
+        return Err(format!(
+            "{v}: expected a share of the rim from 0 (off) to 1"
+        ));
     }
     Ok(v)
 }
