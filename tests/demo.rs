@@ -23,6 +23,7 @@ fn demo_runs_every_stage_and_writes_the_report() {
         "generate",
         "train",
         "eval",
+        "scorecard",
         "map",
         "eval-agent",
         "simulate-3d",
@@ -64,6 +65,20 @@ fn demo_runs_every_stage_and_writes_the_report() {
         "paired loss {paired:?}"
     );
     assert!(report.contains("× real time"), "{report}");
+    // The scorecard stage scored every error set on windows of the held-out plans; the
+    // accidental set's leak is cut (the leak cut removes rays seen through glass).
+    let sets: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(out.path().join("scorecard/cleaning.json")).unwrap())
+            .unwrap();
+    let sets = sets.as_array().unwrap();
+    assert_eq!(sets.len(), 8, "{sets:?}");
+    for s in sets {
+        assert!(s["summary"]["n"].as_u64().unwrap() >= 12, "{s}");
+    }
+    let accidental = sets.iter().find(|s| s["set"] == "accidental").unwrap();
+    let leak = |side: &str| accidental["summary"][side]["leak"].as_f64().unwrap();
+    assert!(leak("output") < leak("input"), "{accidental}");
+    assert!(report.contains("gap closed on its own score"), "{report}");
     // The exploration table scores all three policies on every bundled plan.
     let explore: serde_json::Value =
         serde_json::from_slice(&std::fs::read(out.path().join("explore.json")).unwrap()).unwrap();

@@ -5,6 +5,7 @@
 //! 2. `simulate` one exploration episode with the paper's five SLAM errors,
 //! 3. `generate` erroneous/clean pairs with exploration agents,
 //! 4. `eval` the shipped generator on the held-out pairs (inputs and outputs scored alike),
+//!    and `bench --what cleaning` its scorecard on each error set of two held-out plans,
 //! 5. `map` the bundled Intel laser-log piece, cleaning the map with the shipped generator,
 //! 6. `eval-agent`: coverage of random, frontier and the shipped learned policy,
 //! 7. `simulate-3d` a VLP-16 survey of a bundled plan, and `map` its clouds with the 3-D front
@@ -270,6 +271,29 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             super::eval::run,
         );
     }
+
+    // 4b. The scorecard per error set: each single-error preset and the two headline sets
+    // generated from two held-out bundled plans, the shipped generator scored on each.
+    run_labelled_stage(
+        &mut stages,
+        "scorecard",
+        "bench",
+        words(&[
+            &"--what",
+            &"cleaning",
+            &"--input",
+            &args.plans,
+            &"--limit",
+            &"2",
+            &"--model",
+            &args.model,
+            &"--work",
+            &out.join("scorecard/sets"),
+            &"--out",
+            &out.join("scorecard"),
+        ]),
+        super::bench::run,
+    );
 
     // 5. Map the bundled real laser log (corrected poses + seeded odometry noise), cleaned.
     let map_dir = out.join("map");

@@ -85,6 +85,21 @@ pub(super) fn report_markdown(args: &Args, stages: &[Stage], total: f64) -> Stri
         let _ = writeln!(md, "{body}");
     }
 
+    let _ = writeln!(
+        md,
+        "\n## 4b. The scorecard per error set (`bench --what cleaning`)\n"
+    );
+    let _ = writeln!(
+        md,
+        "Each of the scorecard's sets (one SLAM error alone, or all, or none of the pose errors) \
+         generated from two held-out bundled plans, 24 windows a set, and cleaned by the shipped \
+         generator; a small sample of what `docs/benchmarks/cleaning.md` measures on 240 \
+         windows a set.\n"
+    );
+    if let Some(body) = embed_markdown(&out.join("scorecard/cleaning.md"), "scorecard") {
+        let _ = writeln!(md, "{body}");
+    }
+
     let _ = writeln!(md, "\n## 5. Mapping the bundled Intel laser log (`map`)\n");
     let map_dir = out.join("map");
     for (file, caption) in [
