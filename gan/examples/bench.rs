@@ -3,7 +3,7 @@
 //! `cargo run --release -p gan --example bench -- [--iters N] [--warmup W] [--train-only | --infer-only] CONFIG.json...`
 //! Inference is timed twice in one run, alternating: with the inference fast paths (Winograd
 //! and direct convs, one-pass upsampling and norms) and with Burn's ops alone
-//! (`gan::fused::set_inference_fast_paths`); the largest output difference is printed.
+//! (`gan::kernels::set_inference_fast_paths`); the largest output difference is printed.
 //! Inputs are uniform random maps in [-1, 1], as `scripts/torch_cut_bench.py` and
 //! torch_cpu_bench.md use, so no data loading is timed. Prints one JSON line per measurement.
 use std::path::PathBuf;
@@ -119,7 +119,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                 &d,
             );
             let run = |fast: bool| {
-                gan::fused::set_inference_fast_paths(fast);
+                gan::kernels::set_inference_fast_paths(fast);
                 let mut out = Vec::new();
                 let t = timed(|| {
                     out = g
@@ -146,7 +146,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                     t[i].1.push(cpu);
                 }
             }
-            gan::fused::set_inference_fast_paths(true);
+            gan::kernels::set_inference_fast_paths(true);
             let [(w_on, c_on), (w_off, c_off)] = t;
             let (w_on, c_on, w_off, c_off) =
                 (median(w_on), median(c_on), median(w_off), median(c_off));

@@ -1,8 +1,8 @@
-//! Per-shape timing of Flex's conv2d against `gan::nets::conv2d_gemm`, the 17-filter widening,
-//! `gan::nets::conv2d_rows` and `conv_forward`'s choice, forward + backward, at
+//! Per-shape timing of Flex's conv2d against `gan::kernels::conv2d_gemm`, the 17-filter widening,
+//! `gan::kernels::conv2d_rows` and `conv_forward`'s choice, forward + backward, at
 //! the shapes of the `cpu-small` nets. `cargo run --release -p gan --example conv_probe`
 use burn::tensor::{Device, Distribution, Tensor};
-use gan::nets::{conv2d_gemm, conv2d_rows};
+use gan::kernels::{conv2d_gemm, conv2d_rows};
 
 mod common;
 use common::process_cpu_s;
@@ -60,7 +60,7 @@ fn main() {
                         )
                         .narrow(1, 0, co)
                     }
-                    3 => gan::nets::conv_forward(&conv, xi),
+                    3 => gan::kernels::conv_forward(&conv, xi),
                     4 => conv2d_rows(
                         xi,
                         conv.weight.val(),
@@ -69,7 +69,7 @@ fn main() {
                     ),
                     5 => {
                         let bias = conv.bias.as_ref().map(|b| b.val());
-                        gan::fused_conv::conv_rows(
+                        gan::kernels::fused_conv::conv_rows(
                             &xi,
                             &conv.weight.val(),
                             bias.as_ref(),

@@ -44,7 +44,7 @@ fn main() {
         time(
             "fused in+relu",
             s,
-            &|x| gan::fused::norm_act(&n, x, 0.0),
+            &|x| gan::kernels::norm_act::norm_act(&n, x, 0.0),
             &dev,
         );
         time(

@@ -20,14 +20,11 @@ pub mod clean;
 pub mod config;
 pub mod curve;
 pub mod data;
-pub mod direct_conv;
 pub mod eval;
-pub mod fused;
-pub mod fused_conv;
+pub mod kernels;
 pub mod nce;
 pub mod nets;
 pub mod train;
-pub mod winograd;
 
 pub use burn::tensor::Device;
 pub use clean::{CleanOptions, Cleaner};

@@ -1,5 +1,5 @@
-//! The speed-motivated formulations (`nets::conv_forward`'s im2col/widened paths,
-//! `fused::norm_act`, `nce::qs_attention`'s row-first attention, host entropies) give Flex's
+//! The speed-motivated formulations (`kernels::conv_forward`'s im2col/widened paths,
+//! `kernels::norm_act`, `nce::qs_attention`'s row-first attention, host entropies) give Flex's
 //! plain results: values and gradients agree to float rounding.
 use burn::nn::InstanceNormConfig;
 use burn::nn::PaddingConfig2d;
@@ -8,10 +8,11 @@ use burn::tensor::activation::{leaky_relu, relu};
 use burn::tensor::module::interpolate;
 use burn::tensor::ops::{InterpolateMode, InterpolateOptions};
 use burn::tensor::{Device, Distribution, Tensor};
-use gan::fused::{norm_act, takes_fused_op};
+use gan::kernels::norm_act::{norm_act, takes_fused_op};
+use gan::kernels::{conv_forward, conv_reflect};
+use gan::kernels::{direct_conv, winograd};
 use gan::nce::{qs_attention, qs_select};
-use gan::nets::{conv_forward, conv_reflect, reflect as reflect_pad};
-use gan::{direct_conv, winograd};
+use gan::nets::reflect as reflect_pad;
 
 fn max_rel_diff(a: Tensor<4>, b: Tensor<4>) -> f32 {
     let a: Vec<f32> = a.into_data().try_into_vec_as::<f32>().unwrap();
@@ -68,9 +69,9 @@ fn check_mode(b: usize, ci: usize, co: usize, k: usize, pad: usize, side: usize,
     // Training on Flex, both forms run as fused ops: the row split, and im2col for ≤ 4 inputs.
     let w = conv.weight.val();
     if ci > 4 {
-        assert!(gan::fused_conv::conv_rows(&x, &w, None, pad, reflect).is_some());
+        assert!(gan::kernels::fused_conv::conv_rows(&x, &w, None, pad, reflect).is_some());
     } else {
-        assert!(gan::fused_conv::conv_im2col(&x, &w, None, pad).is_some());
+        assert!(gan::kernels::fused_conv::conv_im2col(&x, &w, None, pad).is_some());
     }
     let (y0, gx0, gw0, gb0) = run(false);
     let (y1, gx1, gw1, gb1) = run(true);
@@ -148,7 +149,7 @@ fn fused_norm_act_matches_instance_norm() {
     for slope in [0.0f32, 0.2] {
         let run = |fused: bool| {
             let y = if fused {
-                gan::fused::leaky_relu(x.clone(), slope)
+                gan::kernels::norm_act::leaky_relu(x.clone(), slope)
             } else if slope == 0.0 {
                 relu(x.clone())
             } else {
@@ -198,7 +199,7 @@ fn fused_blur_down_matches_depthwise_conv() {
         let wt = Tensor::<4>::from_data(TensorData::new(k, [c, 1, 3, 3]), &dev);
         let run = |fused: bool| {
             let y = if fused {
-                gan::fused::blur_down(&x).expect("a tracked tensor on Flex")
+                gan::kernels::norm_act::blur_down(&x).expect("a tracked tensor on Flex")
             } else {
                 let opts = ConvOptions::new([2, 2], [0, 0], [1, 1], c);
                 conv2d(reflect_pad(x.clone(), 1), wt.clone(), None, opts)
@@ -344,7 +345,7 @@ fn inference_upsample_matches_burn_interpolate() {
     dev.seed(8);
     for &(b, c, h, w) in &[(1, 3, 8, 8), (2, 5, 7, 11), (1, 2, 1, 1), (1, 4, 1, 6)] {
         let x = Tensor::<4>::random([b, c, h, w], Distribution::Uniform(-1.0, 1.0), &dev);
-        let fast = gan::fused::upsample2x(&x).expect("an untracked f32 tensor on Flex");
+        let fast = gan::kernels::norm_act::upsample2x(&x).expect("an untracked f32 tensor on Flex");
         let mut o = InterpolateOptions::new(InterpolateMode::Bilinear);
         o.align_corners = false;
         o.output_size = Some([2 * h, 2 * w]);
@@ -355,7 +356,7 @@ fn inference_upsample_matches_burn_interpolate() {
     }
     let ad = Device::flex().autodiff();
     let x = Tensor::<4>::random([1, 2, 4, 4], Distribution::Default, &ad).require_grad();
-    assert!(gan::fused::upsample2x(&x).is_none());
+    assert!(gan::kernels::norm_act::upsample2x(&x).is_none());
 }
 
 #[test]

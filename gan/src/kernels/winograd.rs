@@ -11,11 +11,11 @@
 //! [`forward`]).
 //!
 //! Only for untracked f32 tensors on Flex (inference, evaluation): training keeps the fused row
-//! split of [`crate::fused_conv`], whose backward this does not have. Float rounding differs
+//! split of [`super::fused_conv`], whose backward this does not have. Float rounding differs
 //! from a direct conv (the transforms scale values by up to 8 and back), about 1e-6 of the
 //! output's magnitude per layer here (tests in `tests/fast_paths.rs`); outputs of the cleaner
-//! are rounded to three classes afterwards. `GANSLAM_UNFUSED=winograd` (or `infer`, or
-//! [`crate::fused::set_inference_fast_paths`]) switches it off.
+//! are rounded to three classes afterwards. `GANSLAM_BURN_OPS=winograd` (or `infer`, or
+//! [`super::set_inference_fast_paths`]) switches it off.
 use burn::backend::flex::FlexTensor;
 use burn::nn::conv::Conv2d;
 use burn::tensor::Tensor;
@@ -23,9 +23,10 @@ use rayon::prelude::*;
 use std::collections::VecDeque;
 use std::sync::{Arc, Mutex};
 
-use crate::fused::{contiguous, inference_fast, tensor, values, zeroed};
-use crate::fused_conv::{gemm_raw, inference_conv};
-use crate::nets::plain_pad;
+use super::flex::{contiguous, tensor, values, zeroed};
+use super::fused_conv::{gemm_raw, inference_conv};
+use super::inference_fast;
+use super::plain_pad;
 
 /// Positions of the 6×6 transformed tile.
 const XI: usize = 36;

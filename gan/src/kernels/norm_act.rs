@@ -1,6 +1,6 @@
 //! Instance norm (no affine) followed by a (leaky) ReLU, and CUT's blur-pool downsampling, as
 //! differentiable ops with hand-written backwards, for training on Flex (the row-split conv is
-//! in [`crate::fused_conv`]).
+//! in [`super::fused_conv`]).
 //!
 //! Why: Burn's `InstanceNorm` is a group norm composed of eight tensor ops (two reductions, a
 //! broadcast subtract and divide, a square, a sqrt, …), and autodiff records each of them, so
@@ -13,7 +13,7 @@
 //!
 //! Reached through Burn's `backend_extension` (Flex, and Autodiff over Flex). The ops run on
 //! f32 tensors on Flex, tracked or not (inference gains the same two passes; with the Winograd
-//! convs of [`crate::winograd`] a cleaned map differs from Burn's ops by float rounding only);
+//! convs of [`super::winograd`] a cleaned map differs from Burn's ops by float rounding only);
 //! other dtypes and other backends keep Burn's ops. Every plane is computed by one task in a fixed
 //! order, so results do not depend on the thread count. Values and gradients agree with the
 //! composed ops to float rounding (tests in `tests/fast_paths.rs`).
@@ -25,14 +25,15 @@ use burn::backend::autodiff::ops::{Backward, Ops, OpsKind};
 use burn::backend::flex::FlexTensor;
 use burn::backend::ops::ModuleOps;
 use burn::backend::tensor::FloatTensor;
-use burn::backend::{Backend, Dispatch, DispatchDevice, Flex, backend_extension};
+use burn::backend::{Backend, Dispatch, Flex, backend_extension};
 use burn::nn::InstanceNorm;
+use burn::tensor::Tensor;
 use burn::tensor::activation::relu;
 use burn::tensor::ops::{InterpolateMode, InterpolateOptions};
-use burn::tensor::{DType, Shape, Tensor, TensorData};
 use rayon::prelude::*;
-use std::sync::OnceLock;
-use std::sync::atomic::{AtomicU8, Ordering};
+
+use super::flex::{contiguous, on_flex_f32, tensor, values, zeroed};
+use super::{fused, inference_fast};
 
 #[backend_extension(Flex, Autodiff)]
 pub trait NormActBackend: Backend {
@@ -53,7 +54,7 @@ pub trait NormActBackend: Backend {
 /// (branch-free and on rayon; Burn's is a compare, a multiply and a masked select, each a pass
 /// forward and backward), Burn's activation otherwise.
 pub fn leaky_relu<const D: usize>(x: Tensor<D>, slope: f32) -> Tensor<D> {
-    if on_flex_f32(&x) && (x.is_tracked() || inference_fast("act")) && !unfused("act") {
+    if on_flex_f32(&x) && (x.is_tracked() || inference_fast("act")) && fused("act") {
         return Tensor::from_dispatch(<Dispatch as NormActBackend>::leaky_relu(
             x.into_dispatch(),
             slope,
@@ -78,7 +79,7 @@ fn burn_act<const D: usize>(x: Tensor<D>, slope: f32) -> Tensor<D> {
 pub fn blur_down(x: &Tensor<4>) -> Option<Tensor<4>> {
     let [_, _, h, w] = x.dims();
     let untracked_off = !x.is_tracked() && !inference_fast("blur");
-    if !(on_flex_f32(x) && h >= 2 && w >= 2) || untracked_off || unfused("blur") {
+    if !(on_flex_f32(x) && h >= 2 && w >= 2) || untracked_off || !fused("blur") {
         return None;
     }
     Some(Tensor::from_dispatch(
@@ -117,7 +118,7 @@ pub fn norm_act<const D: usize>(norm: &InstanceNorm, x: Tensor<D>, slope: f32) -
 /// Whether [`norm_act`] runs the fused op on `x`: an f32 tensor on Flex, no affine.
 pub fn takes_fused_op<const D: usize>(norm: &InstanceNorm, x: &Tensor<D>) -> bool {
     let untracked_off = !x.is_tracked() && !inference_fast("norm");
-    !norm.affine && on_flex_f32(x) && !untracked_off && !unfused("norm")
+    !norm.affine && on_flex_f32(x) && !untracked_off && fused("norm")
 }
 
 impl NormActBackend for Flex {
@@ -408,86 +409,6 @@ impl<C: CheckpointStrategy> NormActBackend for Autodiff<Flex, C> {
             OpsKind::UnTracked(prep) => prep.finish(y),
         }
     }
-}
-
-/// Whether the fused op `what` (`norm`, `conv`, `blur`, `act`; at inference also `winograd`,
-/// `direct`, `up`, or `infer` for all of those) is switched off by the benchmark override
-/// `GANSLAM_UNFUSED` (a comma-separated list of those names, or `all`), which compares the
-/// fused and composed paths in one binary. Read once per process.
-pub(crate) fn unfused(what: &str) -> bool {
-    static OFF: OnceLock<Vec<String>> = OnceLock::new();
-    let off = OFF.get_or_init(|| {
-        std::env::var("GANSLAM_UNFUSED")
-            .map(|v| v.split(',').map(|s| s.trim().to_string()).collect())
-            .unwrap_or_default()
-    });
-    off.iter().any(|o| o == "all" || o == what)
-}
-
-/// 0: not yet decided (read `GANSLAM_UNFUSED`), 1: on, 2: off.
-static INFERENCE_FAST: AtomicU8 = AtomicU8::new(0);
-
-/// Whether the inference fast path `what` runs on untracked tensors: the Winograd and direct
-/// convs (`winograd`, `direct`), the upsampling (`up`), and the fused norm, blur and activation
-/// (`norm`, `blur`, `act`). On unless `GANSLAM_UNFUSED` names `what`, `infer` or `all`, or
-/// [`set_inference_fast_paths`] switched them all off.
-pub(crate) fn inference_fast(what: &str) -> bool {
-    let on = match INFERENCE_FAST.load(Ordering::Relaxed) {
-        0 => {
-            let on = !unfused("infer");
-            INFERENCE_FAST.store(if on { 1 } else { 2 }, Ordering::Relaxed);
-            on
-        }
-        s => s == 1,
-    };
-    on && !unfused(what)
-}
-
-/// Switch every inference fast path on or off for the whole process, so a benchmark compares
-/// them with Burn's ops in one run. Off, a generator's untracked pass is Burn's ops only.
-pub fn set_inference_fast_paths(on: bool) {
-    INFERENCE_FAST.store(if on { 1 } else { 2 }, Ordering::Relaxed);
-}
-
-/// Whether `x` is an f32 tensor on Flex (with or without autodiff): what the fused ops run on.
-pub(crate) fn on_flex_f32<const D: usize>(x: &Tensor<D>) -> bool {
-    let on_flex = matches!(
-        x.device().as_dispatch().clone().inner(),
-        DispatchDevice::Flex(_)
-    );
-    on_flex && x.dtype() == DType::F32
-}
-
-/// A zero-filled buffer of `n` values, filled on rayon when large: `vec![0.0; n]` zeroes on the
-/// calling thread (glibc's calloc clears reused heap memory), and those clears were a tenth of
-/// what a training iteration still ran on one thread.
-pub(crate) fn zeroed(n: usize) -> Vec<f32> {
-    if n < 1 << 16 {
-        return vec![0.0; n];
-    }
-    let mut v = Vec::with_capacity(n);
-    v.par_extend(rayon::iter::repeat_n(0.0f32, n));
-    v
-}
-
-/// A Flex tensor owning `v` (no copy).
-pub(crate) fn tensor(v: Vec<f32>, shape: impl Into<Shape>) -> FlexTensor {
-    FlexTensor::from_data(TensorData::new(v, shape))
-}
-
-/// `t`'s values as one contiguous f32 slice, copying only when it is a strided view.
-pub(crate) fn contiguous(t: &FlexTensor) -> FlexTensor {
-    if t.as_slice::<f32>().is_some() {
-        t.clone()
-    } else {
-        t.to_contiguous()
-    }
-}
-
-/// `t`'s values; the fused ops run only on f32 tensors, and [`contiguous`] made them one slice.
-pub(crate) fn values(t: &FlexTensor) -> &[f32] {
-    t.as_slice::<f32>()
-        .expect("fused ops: a contiguous f32 tensor (checked by the caller)")
 }
 
 /// Planes of `t`: `[B, C, rest...]` → (B·C, elements per plane).

@@ -10,16 +10,17 @@
 //! both cores. The padding (zeros or reflection) is copied once into a padded input.
 //!
 //! Only for untracked f32 tensors on Flex; training keeps the fused convs of
-//! [`crate::fused_conv`], which have a backward. `GANSLAM_UNFUSED=direct` (or `infer`) switches
+//! [`super::fused_conv`], which have a backward. `GANSLAM_BURN_OPS=direct` (or `infer`) switches
 //! it off.
 use burn::backend::flex::FlexTensor;
 use burn::nn::conv::Conv2d;
 use burn::tensor::Tensor;
 use rayon::prelude::*;
 
-use crate::fused::{contiguous, inference_fast, tensor, values, zeroed};
-use crate::fused_conv::{inference_conv, reflect_index};
-use crate::nets::plain_pad;
+use super::flex::{contiguous, tensor, values, zeroed};
+use super::fused_conv::{inference_conv, reflect_index};
+use super::inference_fast;
+use super::plain_pad;
 
 /// Most `Ci·Co` filters for which the direct sum beats Flex's conv (the stem and head of the
 /// ngf-64 generator have 64).

@@ -1,5 +1,5 @@
 //! Training convs as differentiable ops with hand-written backwards on Flex: the row split
-//! ([`crate::nets::conv2d_rows`]'s math, zero or reflect padding) and im2col.
+//! ([`super::conv2d_rows`]'s math, zero or reflect padding) and im2col.
 //!
 //! Why: composed of Burn ops, the row split pads, slices and stacks the input (three copies),
 //! sums `k` row blocks with `k − 1` allocating adds, and its backward turns every slice into a
@@ -24,7 +24,8 @@ use burn::tensor::Tensor;
 use rayon::prelude::*;
 use std::sync::Arc;
 
-use crate::fused::{contiguous, on_flex_f32, tensor, unfused, values, zeroed};
+use super::flex::{contiguous, on_flex_f32, tensor, values, zeroed};
+use super::fused;
 
 #[backend_extension(Flex, Autodiff)]
 pub trait ConvRowsBackend: Backend {
@@ -41,8 +42,8 @@ pub trait ConvRowsBackend: Backend {
     ) -> FloatTensor<Self>;
 
     /// An inference conv padded by `pad` (reflected when `reflect`): Winograd F(4×4, 3×3) when
-    /// `winograd` (3×3, zero padding ≤ 1: [`crate::winograd`]), the direct sum of shifted rows
-    /// otherwise ([`crate::direct_conv`]). For untracked tensors; a tracked call takes the row
+    /// `winograd` (3×3, zero padding ≤ 1: [`super::winograd`]), the direct sum of shifted rows
+    /// otherwise ([`super::direct_conv`]). For untracked tensors; a tracked call takes the row
     /// split instead, which has a backward.
     fn conv_inference(
         x: FloatTensor<Self>,
@@ -90,7 +91,7 @@ fn call(
     let tracked = x.is_tracked() || weight.is_tracked();
     let [_, ci, h, w] = x.dims();
     let [co, wci, k, k2] = weight.dims();
-    if !tracked || !on_flex_f32(x) || !on_flex_f32(weight) || unfused("conv") {
+    if !tracked || !on_flex_f32(x) || !on_flex_f32(weight) || !fused("conv") {
         return None;
     }
     // Shapes the kernels do not cover go to Burn's ops (and its error messages).
@@ -125,9 +126,9 @@ fn inference_forward(
     winograd: bool,
 ) -> FlexTensor {
     if winograd {
-        crate::winograd::forward(x, weight, bias, pad)
+        super::winograd::forward(x, weight, bias, pad)
     } else {
-        crate::direct_conv::forward(x, weight, bias, pad, reflect)
+        super::direct_conv::forward(x, weight, bias, pad, reflect)
     }
 }
 
