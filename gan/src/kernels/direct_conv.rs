@@ -17,8 +17,9 @@ use burn::nn::conv::Conv2d;
 use burn::tensor::Tensor;
 use rayon::prelude::*;
 
+use super::flex::reflect_index;
 use super::flex::{contiguous, tensor, values, zeroed};
-use super::fused_conv::{inference_conv, reflect_index};
+use super::fused_conv::inference_conv;
 use super::inference_fast;
 use super::plain_pad;
 

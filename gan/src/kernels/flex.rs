@@ -44,3 +44,16 @@ pub(crate) fn values(t: &FlexTensor) -> &[f32] {
     t.as_slice::<f32>()
         .expect("fused ops: a contiguous f32 tensor (checked by the caller)")
 }
+
+/// The index `j` (at most `len − 1` outside `0..len`) reflected into `0..len` without repeating
+/// the edge, as `nets::reflect` pads: `-1 → 1`, `len → len − 2`.
+pub(crate) fn reflect_index(j: isize, len: usize) -> usize {
+    let last = len as isize - 1;
+    (if j < 0 {
+        -j
+    } else if j > last {
+        2 * last - j
+    } else {
+        j
+    }) as usize
+}

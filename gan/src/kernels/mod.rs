@@ -4,7 +4,7 @@
 //!   hand-written backwards (one backend extension);
 //! * [`fused_conv`]: the training convs (row split, im2col) with their backwards;
 //! * [`winograd`], [`direct_conv`]: the inference convs;
-//! * [`flex`]: tensor helpers they share.
+//! * [`flex`], `gemm`: tensor helpers and matrix products they share.
 //!
 //! Here: [`conv_forward`] and [`conv_reflect`], which pick a formulation per conv, the composed
 //! Burn forms they fall back to on other backends, and the process-wide switches
@@ -23,6 +23,7 @@ use crate::nets::reflect;
 pub mod direct_conv;
 pub mod flex;
 pub mod fused_conv;
+mod gemm;
 pub mod norm_act;
 pub mod winograd;
 

@@ -24,7 +24,8 @@ use std::collections::VecDeque;
 use std::sync::{Arc, Mutex};
 
 use super::flex::{contiguous, tensor, values, zeroed};
-use super::fused_conv::{gemm_raw, inference_conv};
+use super::fused_conv::inference_conv;
+use super::gemm::gemm_raw;
 use super::inference_fast;
 use super::plain_pad;
 
