@@ -3,7 +3,7 @@
 use std::path::{Path, PathBuf};
 
 use super::{
-    Context, Format, POINT_CLOUD2, RecordingError, TopicInfo, check_monotonic, decode,
+    Format, POINT_CLOUD2, RecordingError, TopicInfo, TopicList, check_monotonic, decode,
     read_container_of,
 };
 
@@ -28,7 +28,7 @@ pub fn read_cloud_recording(
     topic: Option<&str>,
 ) -> Result<CloudRecording, RecordingError> {
     let (format, container) = read_container_of(path, &|ty| ty == POINT_CLOUD2)?;
-    let cx = Context {
+    let cx = TopicList {
         path,
         topics: &container.topics,
     };
