@@ -20,14 +20,21 @@ use slam::{BackgroundCleaner, Mapper2d, MapperConfig, ReadOptions, RecordingOpti
 
 use crate::progress;
 
+/// The mapper preset for laser scans (CARMEN logs, LaserScan recordings).
+const SCAN_PRESET: &str = "configs/slam/carmen.json";
+/// The preset for 3-D clouds (a cloud folder, PointCloud2 recordings).
+const CLOUD_PRESET: &str = "configs/slam/vlp16.json";
+
 #[derive(clap::Args)]
 pub struct Args {
     /// CARMEN log (.log/.clf, plain or gzip), ROS 1 bag, ROS 2 bag (folder or .db3), MCAP, or a
     /// folder of 3-D point clouds.
     log: PathBuf,
-    /// Mapper config (JSON; missing keys take defaults).
-    #[arg(long, default_value = "configs/slam/carmen.json")]
-    config: PathBuf,
+    /// Mapper config (JSON; missing keys take defaults). Without it the preset follows the
+    /// input: `configs/slam/carmen.json` for laser scans, `configs/slam/vlp16.json` for 3-D
+    /// clouds.
+    #[arg(long)]
+    config: Option<PathBuf>,
     /// Output folder (created; an existing one must be a `map` output).
     #[arg(long)]
     out: PathBuf,
@@ -318,7 +325,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         Source::Scans(r) => Some(r),
         Source::Carmen => None,
     };
-    let cfg = MapperConfig::load(&args.config)?;
+    let cfg = MapperConfig::load(args.config.as_deref().unwrap_or(Path::new(SCAN_PRESET)))?;
     let mut noise = cfg.odometry_noise;
     if let Some(s) = args.noise_seed {
         noise.seed = s;
@@ -482,12 +489,8 @@ fn map_clouds(
     recording: Option<slam::recording::CloudRecording>,
 ) -> anyhow::Result<()> {
     use slam::lidar3d::pipeline;
-    let config = if args.config == Path::new("configs/slam/carmen.json") {
-        PathBuf::from("configs/slam/vlp16.json")
-    } else {
-        args.config.clone()
-    };
-    let cfg = pipeline::CloudMapConfig::load(&config)?;
+    let cfg =
+        pipeline::CloudMapConfig::load(args.config.as_deref().unwrap_or(Path::new(CLOUD_PRESET)))?;
     let pb = progress::bar(0, "clouds");
     let mut on_scan = |i: usize, n: usize| {
         pb.set_length(n as u64);
