@@ -50,6 +50,13 @@ fn map_bundled_intel_piece_and_load_the_result() {
     ] {
         assert!(out.join(f).exists(), "{f} missing");
     }
+    // The typed report (what the demo reads) of 150 scans with the noise preset.
+    let report: slam::scan_run::ScanRunReport =
+        serde_json::from_slice(&std::fs::read(out.join("report.json")).unwrap()).unwrap();
+    assert_eq!(report.scans, 150);
+    assert!(report.nodes > 0 && report.nodes <= 150, "{report:?}");
+    assert!(report.odometry_noise.is_some() && report.recording.is_none());
+    assert!(report.log_duration_s > 0.0 && report.realtime_factor > 0.0);
     let info = ganslam()
         .arg("info")
         .arg(out.join("map.yaml"))

@@ -31,6 +31,7 @@
 //! * [`trajectory`]: timed poses, TUM/CSV reading and writing.
 //! * [`metrics`]: Kümmerle relation errors, ATE, a map against its truth.
 //! * [`benchmark`]: a corrected log mapped from seeded noisy odometry and scored.
+//! * [`scan_run`]: a map run of a scan stream with its watchers (cleaner, MCAP), files and report.
 //! * [`cleaning`]: the cleaning stage's thread around any [`MapCleaner`] (the binary's is the GAN).
 
 pub mod benchmark;
@@ -46,6 +47,7 @@ pub mod metrics;
 pub mod odometry;
 pub mod posegraph;
 pub mod recording;
+pub mod scan_run;
 pub mod submap;
 pub mod trajectory;
 

@@ -8,15 +8,15 @@
 //! `ganslam simulate-3d`) the raw and cleaned maps' IoUs and wall F1 after that alignment.
 //! With `--mcap OUT.mcap` the run is also written as a ROS 2 MCAP for Foxglove / `ros2 bag play`.
 use std::path::{Path, PathBuf};
-use std::time::Instant;
 
 use anyhow::Context;
-use ogm::io::{Overlay, SaveOptions, load_map, save_map, write_atomic, write_png_preview};
+use ogm::io::{Overlay, load_map, write_atomic, write_png_preview};
 use ogm::metrics::{MapMetrics, MetricsOptions};
 use ogm::{ProbGrid, TrinaryGrid};
 use slam::metrics::{ate, map_vs_truth, read_relations, relations_error};
 use slam::recording::mcap_out::McapRun;
-use slam::{BackgroundCleaner, Mapper2d, MapperConfig, ReadOptions, RecordingOptions, Trajectory};
+use slam::scan_run::{self, ScanRunReport, Watchers};
+use slam::{BackgroundCleaner, MapperConfig, ReadOptions, RecordingOptions, Trajectory};
 
 use crate::progress;
 
@@ -201,18 +201,6 @@ fn read_input(args: &Args, rec: Option<slam::Recording>) -> anyhow::Result<Input
     })
 }
 
-fn stamped(traj: &Trajectory) -> Vec<(f64, ogm::Pose2)> {
-    traj.stamps
-        .iter()
-        .copied()
-        .zip(traj.poses.iter().copied())
-        .collect()
-}
-
-fn trinary(mapper: &Mapper2d) -> TrinaryGrid {
-    mapper.render().to_trinary(&mapper.config().thresholds())
-}
-
 /// The GAN as the mapper's cleaning stage (`slam` itself knows no network).
 struct GanCleaner(gan::Cleaner);
 
@@ -232,15 +220,6 @@ fn spawn_cleaner(model: &Path, out: &Path) -> BackgroundCleaner {
                 .map_err(|e| format!("the generator {}: {e}", model.display()))
         },
         out,
-    )
-}
-
-/// The map and its time channel (when each cell was first observed, by node order).
-fn snapshot(mapper: &Mapper2d) -> slam::cleaning::Snapshot {
-    let lo = mapper.render();
-    (
-        lo.to_trinary(&mapper.config().thresholds()),
-        Some(lo.first_seen()),
     )
 }
 
@@ -345,58 +324,23 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     // The cleaner lives on its own thread (it loads the model there); the hot path only
     // `try_send`s a snapshot, dropping it when the cleaner is still busy.
     let cleaner = args.model.as_ref().map(|m| spawn_cleaner(m, &args.out));
-
-    let duration = scans.last().map(|s| s.timestamp).unwrap_or(0.0) - scans[0].timestamp;
-    let pb = progress::bar(scans.len() as u64, "scans");
-    let t0 = Instant::now();
-    let mut mapper = Mapper2d::new(cfg.clone());
     let mut mcap = match &args.mcap {
         Some(p) => Some(McapRun::new(p, input.base_from_laser, scans[0].timestamp)?),
         None => None,
     };
-    let mut last_clean = 0;
-    let mut last_map = 0;
-    for s in &scans {
-        let pose = mapper.insert(s, s.odom);
-        pb.inc(1);
-        if let Some(m) = &mut mcap {
-            m.record_scan(s, pose)?;
-            if args.mcap_map_every > 0 && mapper.nodes().len() >= last_map + args.mcap_map_every {
-                last_map = mapper.nodes().len();
-                m.map(s.timestamp, &trinary(&mapper), false)?;
-                m.path_of_laser(s.timestamp, &stamped(&mapper.trajectory()))?;
-            }
-        }
-        if let Some(c) = &cleaner
-            && args.clean_every > 0
-            && mapper.nodes().len() >= last_clean + args.clean_every
-        {
-            last_clean = mapper.nodes().len();
-            c.offer(snapshot(&mapper));
-        }
-    }
-    let stats = mapper.finish();
-    let map_s = t0.elapsed().as_secs_f64();
+    let pb = progress::bar(scans.len() as u64, "scans");
+    let watchers = Watchers {
+        cleaner: cleaner.as_ref(),
+        clean_every: args.clean_every,
+        mcap: mcap.as_mut(),
+        mcap_map_every: args.mcap_map_every,
+    };
+    let run = scan_run::map_scans(&scans, &cfg, watchers, &mut || pb.inc(1))?;
     pb.finish_and_clear();
+    let (stats, map_s) = (run.stats, run.seconds);
 
-    let (grid, time) = snapshot(&mapper);
-    let traj = mapper.trajectory();
-    save_map(args.out.join("map.yaml"), &grid, &SaveOptions::default())?;
-    if let Some(t) = &time {
-        let p = ogm::io::time_path_for(&args.out.join("map.yaml"));
-        write_atomic(&p, &ogm::io::encode_time_png(&p, t)?)?;
-    }
-    let path: Vec<(f64, f64)> = traj.poses.iter().map(|p| (p.x, p.y)).collect();
-    write_png_preview(
-        args.out.join("map.png"),
-        &grid,
-        &[Overlay::Polyline {
-            points: path,
-            color: [220, 30, 30],
-        }],
-    )?;
-    write_atomic(args.out.join("trajectory.csv"), traj.to_csv().as_bytes())?;
-    write_atomic(args.out.join("trajectory.tum"), traj.to_tum().as_bytes())?;
+    let (grid, time) = scan_run::write_outputs(&run, &args.out)?;
+    let traj = run.mapper.trajectory();
     eprintln!(
         "mapped {} scans → {} nodes, {} submaps, {} loop closures ({} searches) in {:.2} s; map {}×{} at {} m",
         stats.scans_seen,
@@ -419,25 +363,15 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         if let Some(c) = &clean {
             m.map(end, c, true)?;
         }
-        m.path_of_laser(end, &stamped(&traj))?;
+        m.path_of_laser(end, &scan_run::stamped(&traj))?;
         m.finish()?;
     }
-    let mut report = serde_json::json!({
-        "log": args.log.display().to_string(),
-        "scans": stats.scans_seen,
-        "nodes": stats.nodes,
-        "submaps": stats.submaps,
-        "loop_searches": stats.loop_searches,
-        "loop_constraints": stats.loop_constraints,
-        "log_duration_s": duration,
-        "processing_s": map_s,
-        "realtime_factor": duration / map_s.max(1e-9),
-        "odometry_noise": args.add_odometry_noise.then_some(serde_json::to_value(noise)?),
-        "recording": input.summary,
-    });
-    if let Some(t) = score_against_truth(&args, &traj, &grid, clean.as_ref())? {
-        report["ground_truth"] = t;
-    }
+    let mut report = ScanRunReport {
+        odometry_noise: args.add_odometry_noise.then_some(noise),
+        recording: input.summary,
+        ..ScanRunReport::new(&run, &args.log)
+    };
+    report.ground_truth = score_against_truth(&args, &traj, &grid, clean.as_ref())?;
     if let Some(rel) = &args.relations {
         let rels = read_relations(rel)?;
         let r = relations_error(&rels, &traj, args.time_offset, args.tolerance)?;
@@ -461,18 +395,18 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         println!(
             "| speed | {:.2} s for {:.0} s of log: {:.0}× real time ({} threads) | |",
             map_s,
-            duration,
-            duration / map_s.max(1e-9),
+            report.log_duration_s,
+            report.realtime_factor,
             rayon::current_num_threads()
         );
         println!("(published figures for comparison: docs/benchmarks/mapper.md)");
-        report["relations"] = serde_json::json!({
+        report.relations = Some(serde_json::json!({
             "matched": r.matched, "total": r.total,
             "abs_trans_mean": r.abs_trans.mean, "abs_trans_std": r.abs_trans.std,
             "abs_rot_deg_mean": r.abs_rot_deg.mean, "abs_rot_deg_std": r.abs_rot_deg.std,
             "sq_trans_mean": r.sq_trans.mean, "sq_rot_deg_mean": r.sq_rot_deg.mean,
             "odometry_abs_trans_mean": o.as_ref().map(|o| o.abs_trans.mean),
-        });
+        }));
     }
     write_atomic(
         args.out.join("report.json"),

@@ -235,26 +235,20 @@ fn first_file(dir: &Path, ext: &str) -> Option<String> {
 
 /// The mapper's `report.json` as a small table.
 fn map_summary(path: &Path) -> Option<String> {
-    let v: serde_json::Value = serde_json::from_slice(&std::fs::read(path).ok()?).ok()?;
+    let r: slam::scan_run::ScanRunReport =
+        serde_json::from_slice(&std::fs::read(path).ok()?).ok()?;
     let mut md = String::from("| quantity | value |\n|---|---|\n");
-    for (key, label) in [
-        ("scans", "scans"),
-        ("nodes", "trajectory nodes"),
-        ("submaps", "submaps"),
-        ("loop_searches", "loop-closure searches"),
-        ("loop_constraints", "loop-closure constraints"),
-        ("log_duration_s", "log duration (s)"),
-        ("processing_s", "processing time (s)"),
-        ("realtime_factor", "× real time"),
+    for (label, value) in [
+        ("scans", r.scans.to_string()),
+        ("trajectory nodes", r.nodes.to_string()),
+        ("submaps", r.submaps.to_string()),
+        ("loop-closure searches", r.loop_searches.to_string()),
+        ("loop-closure constraints", r.loop_constraints.to_string()),
+        ("log duration (s)", format!("{:.2}", r.log_duration_s)),
+        ("processing time (s)", format!("{:.2}", r.processing_s)),
+        ("× real time", format!("{:.2}", r.realtime_factor)),
     ] {
-        if let Some(x) = v.get(key).and_then(serde_json::Value::as_f64) {
-            let value = if x.fract() == 0.0 {
-                format!("{x:.0}")
-            } else {
-                format!("{x:.2}")
-            };
-            let _ = writeln!(md, "| {label} | {value} |");
-        }
+        let _ = writeln!(md, "| {label} | {value} |");
     }
     Some(md)
 }

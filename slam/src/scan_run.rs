@@ -1,0 +1,192 @@
+//! A 2-D map run of a scan stream, as `ganslam map` makes it (the laser counterpart of
+//! [`crate::lidar3d::pipeline`]): the mapper fed scan by scan, a background cleaner offered the
+//! map every N nodes, the run recorded into an MCAP as it goes; then the run's files and its
+//! typed report.
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use ogm::io::{Overlay, SaveOptions, save_map, write_atomic, write_png_preview};
+use ogm::{ProbGrid, TrinaryGrid};
+use serde::{Deserialize, Serialize};
+
+use crate::cleaning::{BackgroundCleaner, Snapshot};
+use crate::recording::RecordingError;
+use crate::recording::mcap_out::McapRun;
+use crate::{LaserScan, Mapper2d, MapperConfig, MapperStats, OdometryNoise, Trajectory};
+
+#[derive(Debug, thiserror::Error)]
+pub enum ScanRunError {
+    #[error(transparent)]
+    Recording(#[from] RecordingError),
+    #[error("{path}: {msg}")]
+    Output { path: PathBuf, msg: String },
+}
+
+/// What watches a run beside the mapper.
+pub struct Watchers<'a> {
+    /// Offered the map every `clean_every` nodes (0: never during the run).
+    pub cleaner: Option<&'a BackgroundCleaner>,
+    pub clean_every: usize,
+    /// Records every scan with its pose, and the map and path every `mcap_map_every` nodes
+    /// (0: only at the end).
+    pub mcap: Option<&'a mut McapRun>,
+    pub mcap_map_every: usize,
+}
+
+/// A finished run.
+pub struct ScanRun {
+    pub mapper: Mapper2d,
+    pub stats: MapperStats,
+    /// Seconds of mapping (the scans fed and the final optimisation).
+    pub seconds: f64,
+    /// Seconds the scans' stamps span.
+    pub log_seconds: f64,
+}
+
+/// Map `scans` (each with its odometry guess) with `cfg`; `on_scan` ticks once per scan.
+pub fn map_scans(
+    scans: &[LaserScan],
+    cfg: &MapperConfig,
+    mut watchers: Watchers,
+    on_scan: &mut dyn FnMut(),
+) -> Result<ScanRun, ScanRunError> {
+    let log_seconds = match (scans.first(), scans.last()) {
+        (Some(a), Some(b)) => b.timestamp - a.timestamp,
+        _ => 0.0,
+    };
+    let t0 = Instant::now();
+    let mut mapper = Mapper2d::new(cfg.clone());
+    let (mut last_clean, mut last_map) = (0, 0);
+    for s in scans {
+        let pose = mapper.insert(s, s.odom);
+        on_scan();
+        let nodes = mapper.nodes().len();
+        if let Some(m) = watchers.mcap.as_deref_mut() {
+            m.record_scan(s, pose)?;
+            if watchers.mcap_map_every > 0 && nodes >= last_map + watchers.mcap_map_every {
+                last_map = nodes;
+                m.map(s.timestamp, &trinary(&mapper), false)?;
+                m.path_of_laser(s.timestamp, &stamped(&mapper.trajectory()))?;
+            }
+        }
+        if let Some(c) = watchers.cleaner
+            && watchers.clean_every > 0
+            && nodes >= last_clean + watchers.clean_every
+        {
+            last_clean = nodes;
+            c.offer(snapshot(&mapper));
+        }
+    }
+    let stats = mapper.finish();
+    Ok(ScanRun {
+        mapper,
+        stats,
+        seconds: t0.elapsed().as_secs_f64(),
+        log_seconds,
+    })
+}
+
+/// The map and its time channel (when each cell was first observed, by node order).
+pub fn snapshot(mapper: &Mapper2d) -> Snapshot {
+    let lo = mapper.render();
+    (
+        lo.to_trinary(&mapper.config().thresholds()),
+        Some(lo.first_seen()),
+    )
+}
+
+/// The mapper's current trinary map.
+pub fn trinary(mapper: &Mapper2d) -> TrinaryGrid {
+    mapper.render().to_trinary(&mapper.config().thresholds())
+}
+
+/// A trajectory as (stamp, pose) pairs.
+pub fn stamped(traj: &Trajectory) -> Vec<(f64, ogm::Pose2)> {
+    traj.stamps
+        .iter()
+        .copied()
+        .zip(traj.poses.iter().copied())
+        .collect()
+}
+
+/// Writes `map.yaml/.pgm`, `map.time.png`, `map.png` (the path drawn on the map) and
+/// `trajectory.csv/.tum` into `out`; returns the map and its time channel.
+pub fn write_outputs(
+    run: &ScanRun,
+    out: &Path,
+) -> Result<(TrinaryGrid, Option<ProbGrid>), ScanRunError> {
+    let err = |path: &Path, e: &dyn std::fmt::Display| ScanRunError::Output {
+        path: path.to_path_buf(),
+        msg: e.to_string(),
+    };
+    let (grid, time) = snapshot(&run.mapper);
+    let traj = run.mapper.trajectory();
+    let p = out.join("map.yaml");
+    save_map(&p, &grid, &SaveOptions::default()).map_err(|e| err(&p, &e))?;
+    if let Some(t) = &time {
+        let p = ogm::io::time_path_for(&p);
+        ogm::io::encode_time_png(&p, t)
+            .map_err(|e| err(&p, &e))
+            .and_then(|b| write_atomic(&p, &b).map_err(|e| err(&p, &e)))?;
+    }
+    let path: Vec<(f64, f64)> = traj.poses.iter().map(|p| (p.x, p.y)).collect();
+    let p = out.join("map.png");
+    write_png_preview(
+        &p,
+        &grid,
+        &[Overlay::Polyline {
+            points: path,
+            color: [220, 30, 30],
+        }],
+    )
+    .map_err(|e| err(&p, &e))?;
+    for (name, text) in [
+        ("trajectory.csv", traj.to_csv()),
+        ("trajectory.tum", traj.to_tum()),
+    ] {
+        let p = out.join(name);
+        write_atomic(&p, text.as_bytes()).map_err(|e| err(&p, &e))?;
+    }
+    Ok((grid, time))
+}
+
+/// `report.json` of a scan run. What the binary adds (the recording's summary, scores against
+/// a reference or a plan, the relation benchmark) stays untyped JSON.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct ScanRunReport {
+    pub log: String,
+    pub scans: usize,
+    pub nodes: usize,
+    pub submaps: usize,
+    pub loop_searches: usize,
+    pub loop_constraints: usize,
+    pub log_duration_s: f64,
+    pub processing_s: f64,
+    pub realtime_factor: f64,
+    /// The odometry noise added to a corrected log (`--add-odometry-noise`), if any.
+    pub odometry_noise: Option<OdometryNoise>,
+    /// What the recording reader noted (ROS recordings only).
+    pub recording: Option<serde_json::Value>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub ground_truth: Option<serde_json::Value>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub relations: Option<serde_json::Value>,
+}
+
+impl ScanRunReport {
+    /// The run's own figures; `log` names the input.
+    pub fn new(run: &ScanRun, log: &Path) -> ScanRunReport {
+        ScanRunReport {
+            log: log.display().to_string(),
+            scans: run.stats.scans_seen,
+            nodes: run.stats.nodes,
+            submaps: run.stats.submaps,
+            loop_searches: run.stats.loop_searches,
+            loop_constraints: run.stats.loop_constraints,
+            log_duration_s: run.log_seconds,
+            processing_s: run.seconds,
+            realtime_factor: run.log_seconds / run.seconds.max(1e-9),
+            ..ScanRunReport::default()
+        }
+    }
+}
