@@ -18,8 +18,16 @@ use crate::{LaserScan, Mapper2d, MapperConfig, MapperStats, OdometryNoise, Traje
 pub enum ScanRunError {
     #[error(transparent)]
     Recording(#[from] RecordingError),
-    #[error("{path}: {msg}")]
-    Output { path: PathBuf, msg: String },
+    #[error(transparent)]
+    Output(#[from] OutputError),
+}
+
+/// A run's file that could not be written.
+#[derive(Debug, thiserror::Error)]
+#[error("writing {path}: {msg}")]
+pub struct OutputError {
+    pub path: PathBuf,
+    pub msg: String,
 }
 
 /// What watches a run beside the mapper.
@@ -109,26 +117,38 @@ pub fn stamped(traj: &Trajectory) -> Vec<(f64, ogm::Pose2)> {
         .collect()
 }
 
-/// Writes `map.yaml/.pgm`, `map.time.png`, `map.png` (the path drawn on the map) and
-/// `trajectory.csv/.tum` into `out`; returns the map and its time channel.
+/// Writes the run's map files into `out` ([`write_map_files`]); returns the map and its time
+/// channel.
 pub fn write_outputs(
     run: &ScanRun,
     out: &Path,
 ) -> Result<(TrinaryGrid, Option<ProbGrid>), ScanRunError> {
-    let err = |path: &Path, e: &dyn std::fmt::Display| ScanRunError::Output {
+    let (grid, time) = write_map_files(&run.mapper, out)?;
+    Ok((grid, Some(time)))
+}
+
+/// Writes a mapper's `map.yaml/.pgm`, `map.time.png`, `map.png` (the path drawn on the map)
+/// and `trajectory.csv/.tum` into `out` (the 2-D and the 3-D runs alike); returns the map and
+/// its time channel.
+pub fn write_map_files(
+    mapper: &Mapper2d,
+    out: &Path,
+) -> Result<(TrinaryGrid, ProbGrid), OutputError> {
+    let err = |path: &Path, e: &dyn std::fmt::Display| OutputError {
         path: path.to_path_buf(),
         msg: e.to_string(),
     };
-    let (grid, time) = snapshot(&run.mapper);
-    let traj = run.mapper.trajectory();
+    std::fs::create_dir_all(out).map_err(|e| err(out, &e))?;
+    let lo = mapper.render();
+    let grid = lo.to_trinary(&mapper.config().thresholds());
+    let time = lo.first_seen();
+    let traj = mapper.trajectory();
     let p = out.join("map.yaml");
     save_map(&p, &grid, &SaveOptions::default()).map_err(|e| err(&p, &e))?;
-    if let Some(t) = &time {
-        let p = ogm::io::time_path_for(&p);
-        ogm::io::encode_time_png(&p, t)
-            .map_err(|e| err(&p, &e))
-            .and_then(|b| write_atomic(&p, &b).map_err(|e| err(&p, &e)))?;
-    }
+    let p = ogm::io::time_path_for(&p);
+    ogm::io::encode_time_png(&p, &time)
+        .map_err(|e| err(&p, &e))
+        .and_then(|b| write_atomic(&p, &b).map_err(|e| err(&p, &e)))?;
     let path: Vec<(f64, f64)> = traj.poses.iter().map(|p| (p.x, p.y)).collect();
     let p = out.join("map.png");
     write_png_preview(

@@ -5,7 +5,7 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use nalgebra::Isometry3;
-use ogm::io::{Overlay, SaveOptions, save_map, write_atomic, write_png_preview};
+use ogm::io::write_atomic;
 use ogm::{ProbGrid, TrinaryGrid};
 use serde::{Deserialize, Serialize};
 
@@ -210,36 +210,13 @@ pub fn write_outputs(
         path: path.to_path_buf(),
         msg: e.to_string(),
     };
-    std::fs::create_dir_all(out).map_err(|e| oerr(out, &e))?;
-    let lo = run.mapper.render();
-    let grid = lo.to_trinary(&cfg.mapper.thresholds());
-    let traj = run.mapper.trajectory();
-    let p = out.join("map.yaml");
-    save_map(&p, &grid, &SaveOptions::default()).map_err(|e| oerr(&p, &e))?;
-    let p = ogm::io::time_path_for(&p);
-    let time = lo.first_seen();
-    ogm::io::encode_time_png(&p, &time)
-        .map_err(|e| oerr(&p, &e))
-        .and_then(|b| ogm::io::write_atomic(&p, &b).map_err(|e| oerr(&p, &e)))?;
-    let path: Vec<(f64, f64)> = traj.poses.iter().map(|p| (p.x, p.y)).collect();
-    let p = out.join("map.png");
-    write_png_preview(
-        &p,
-        &grid,
-        &[Overlay::Polyline {
-            points: path,
-            color: [220, 30, 30],
-        }],
-    )
-    .map_err(|e| oerr(&p, &e))?;
-    for (name, text) in [
-        ("trajectory.csv", traj.to_csv()),
-        ("trajectory.tum", traj.to_tum()),
-        ("odometry3d.tum", tum_3d(&run.frames, &run.poses)),
-    ] {
-        let p = out.join(name);
-        write_atomic(&p, text.as_bytes()).map_err(|e| oerr(&p, &e))?;
-    }
+    let (grid, time) =
+        crate::scan_run::write_map_files(&run.mapper, out).map_err(|e| PipelineError::Output {
+            path: e.path,
+            msg: e.msg,
+        })?;
+    let p = out.join("odometry3d.tum");
+    write_atomic(&p, tum_3d(&run.frames, &run.poses).as_bytes()).map_err(|e| oerr(&p, &e))?;
     let n = run.stats.len().max(1) as f64;
     let mean = |f: &dyn Fn(&FrameStats) -> f64| run.stats.iter().map(f).sum::<f64>() / n;
     let report = serde_json::json!({
