@@ -1,7 +1,7 @@
 //! Coverage of exploration policies on a set of plans (`ganslam eval-agent`).
 use houseexpo::Plan;
 use rayon::prelude::*;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 use sim::{SimConfig, World};
 
 use crate::episode::{AgentSpec, run_episode};
@@ -11,7 +11,7 @@ use crate::{AgentError, FrontierParams, PolicyKind};
 pub type PlanFailure = (String, String);
 
 /// One policy's coverage over the plans.
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct PolicyScore {
     pub policy: String,
     pub episodes: usize,

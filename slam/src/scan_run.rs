@@ -188,7 +188,7 @@ pub struct ScanRunReport {
     /// What the recording reader noted (ROS recordings only).
     pub recording: Option<serde_json::Value>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub ground_truth: Option<serde_json::Value>,
+    pub ground_truth: Option<GroundTruth>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub relations: Option<serde_json::Value>,
 }
@@ -207,6 +207,59 @@ impl ScanRunReport {
             processing_s: run.seconds,
             realtime_factor: run.log_seconds / run.seconds.max(1e-9),
             ..ScanRunReport::default()
+        }
+    }
+}
+
+/// A run scored against the truth (`map --reference`, `--truth`).
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct GroundTruth {
+    pub ate: AteSummary,
+    /// The maps against the true map, placed with the ATE's alignment (with `--truth`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub truth: Option<PlanScores>,
+}
+
+/// [`crate::metrics::ate`]'s figures (m, °; the alignment as x, y, yaw).
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct AteSummary {
+    pub pairs: usize,
+    pub rmse: f64,
+    pub mean: f64,
+    pub median: f64,
+    pub max: f64,
+    pub rot_rmse_deg: f64,
+    pub alignment: [f64; 3],
+}
+
+/// The raw and the cleaned map against the true map `map`.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct PlanScores {
+    pub map: String,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub raw: Option<MapScores>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub clean: Option<MapScores>,
+}
+
+/// One map's scores against the truth ([`ogm::metrics::MapMetrics`]).
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct MapScores {
+    pub occupied_iou: f64,
+    pub free_iou: f64,
+    pub wall_f1: f64,
+    pub accuracy: f64,
+    pub scored_cells: u64,
+}
+
+impl From<&ogm::metrics::MapMetrics> for MapScores {
+    fn from(m: &ogm::metrics::MapMetrics) -> MapScores {
+        MapScores {
+            occupied_iou: m.occupied.iou,
+            free_iou: m.free.iou,
+            wall_f1: m.boundary.f1,
+            accuracy: m.accuracy,
+            scored_cells: m.scored_cells,
         }
     }
 }

@@ -11,11 +11,13 @@ use std::path::{Path, PathBuf};
 
 use anyhow::Context;
 use ogm::io::{Overlay, load_map, write_atomic, write_png_preview};
-use ogm::metrics::{MapMetrics, MetricsOptions};
+use ogm::metrics::MetricsOptions;
 use ogm::{ProbGrid, TrinaryGrid};
 use slam::metrics::{ate, map_vs_truth, read_relations, relations_error};
 use slam::recording::mcap_out::McapRun;
-use slam::scan_run::{self, ScanRunReport, Watchers};
+use slam::scan_run::{
+    self, AteSummary, GroundTruth, MapScores, PlanScores, ScanRunReport, Watchers,
+};
 use slam::{BackgroundCleaner, MapperConfig, ReadOptions, RecordingOptions, Trajectory};
 
 use crate::progress;
@@ -223,14 +225,6 @@ fn spawn_cleaner(model: &Path, out: &Path) -> BackgroundCleaner {
     )
 }
 
-/// A map's scores as a table row and JSON.
-fn scores_json(m: &MapMetrics) -> serde_json::Value {
-    serde_json::json!({
-        "occupied_iou": m.occupied.iou, "free_iou": m.free.iou, "wall_f1": m.boundary.f1,
-        "accuracy": m.accuracy, "scored_cells": m.scored_cells,
-    })
-}
-
 /// `--reference` / `--truth`: the ATE of `traj`, and the raw map `grid` (and the cleaned map,
 /// if any) against the true map; printed, pictured (`map_on_truth.png`,
 /// `map_clean_on_truth.png`), and returned for `report.json`.
@@ -239,7 +233,7 @@ fn score_against_truth(
     traj: &Trajectory,
     grid: &TrinaryGrid,
     clean: Option<&TrinaryGrid>,
-) -> anyhow::Result<Option<serde_json::Value>> {
+) -> anyhow::Result<Option<GroundTruth>> {
     let Some(reference_path) = &args.reference else {
         return Ok(None);
     };
@@ -250,11 +244,18 @@ fn score_against_truth(
         "ATE after SE(2) alignment over {} poses: rmse {:.4} m, mean {:.4}, max {:.4}, heading rmse {:.3}°",
         a.pairs, a.rmse, a.mean, a.max, a.rot_rmse_deg
     );
-    let mut out = serde_json::json!({
-        "ate": { "pairs": a.pairs, "rmse": a.rmse, "mean": a.mean, "median": a.median,
-                 "max": a.max, "rot_rmse_deg": a.rot_rmse_deg,
-                 "alignment": [a.alignment.x, a.alignment.y, a.alignment.yaw] },
-    });
+    let mut out = GroundTruth {
+        ate: AteSummary {
+            pairs: a.pairs,
+            rmse: a.rmse,
+            mean: a.mean,
+            median: a.median,
+            max: a.max,
+            rot_rmse_deg: a.rot_rmse_deg,
+            alignment: [a.alignment.x, a.alignment.y, a.alignment.yaw],
+        },
+        truth: None,
+    };
     let Some(truth_path) = &args.truth else {
         return Ok(Some(out));
     };
@@ -274,10 +275,18 @@ fn score_against_truth(
         truth_path.display()
     );
     println!("|---|---|---|---|");
-    out["truth"] = serde_json::json!({ "map": truth_path.display().to_string() });
-    for (key, label, map, png) in [
-        ("raw", "raw", Some(grid), "map_on_truth.png"),
-        ("clean", "cleaned", clean, "map_clean_on_truth.png"),
+    let mut scores = PlanScores {
+        map: truth_path.display().to_string(),
+        ..PlanScores::default()
+    };
+    for (slot, label, map, png) in [
+        (&mut scores.raw, "raw", Some(grid), "map_on_truth.png"),
+        (
+            &mut scores.clean,
+            "cleaned",
+            clean,
+            "map_clean_on_truth.png",
+        ),
     ] {
         let Some(map) = map else { continue };
         let (m, placed) = map_vs_truth(map, &truth, &a.alignment, &MetricsOptions::default())
@@ -286,9 +295,10 @@ fn score_against_truth(
             "| {label} | {:.3} | {:.3} | {:.3} |",
             m.occupied.iou, m.free.iou, m.boundary.f1
         );
-        out["truth"][key] = scores_json(&m);
+        *slot = Some(MapScores::from(&m));
         write_png_preview(args.out.join(png), &placed, &walls)?;
     }
+    out.truth = Some(scores);
     Ok(Some(out))
 }
 
@@ -477,10 +487,10 @@ fn map_clouds(
     if let Some(t) = score_against_truth(args, &run.mapper.trajectory(), &grid, clean.as_ref())? {
         // The pipeline wrote report.json; add the scores to it.
         let path = args.out.join("report.json");
-        let mut report: serde_json::Value = serde_json::from_slice(
+        let mut report: pipeline::CloudRunReport = serde_json::from_slice(
             &std::fs::read(&path).with_context(|| format!("reading {}", path.display()))?,
         )?;
-        report["ground_truth"] = t;
+        report.ground_truth = Some(t);
         write_atomic(&path, serde_json::to_string_pretty(&report)?.as_bytes())?;
     }
     write_vector(args)

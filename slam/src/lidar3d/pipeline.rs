@@ -219,19 +219,62 @@ pub fn write_outputs(
     write_atomic(&p, tum_3d(&run.frames, &run.poses).as_bytes()).map_err(|e| oerr(&p, &e))?;
     let n = run.stats.len().max(1) as f64;
     let mean = |f: &dyn Fn(&FrameStats) -> f64| run.stats.iter().map(f).sum::<f64>() / n;
-    let report = serde_json::json!({
-        "input": dir.display().to_string(),
-        "frames": run.stats.len(),
-        "registered": run.stats.iter().filter(|s| s.registered).count(),
-        "keyframes": run.stats.last().map(|s| s.keyframes),
-        "mean_points": { "raw": mean(&|s| s.raw_points as f64), "cropped": mean(&|s| s.cropped_points as f64), "voxelised": mean(&|s| s.filtered_points as f64) },
-        "mean_odometry_ms": mean(&|s| s.seconds * 1e3),
-        "processing_s": run.seconds,
-        "duration_s": run.frames.last().map(|f| f.stamp).unwrap_or(0.0) - run.frames.first().map(|f| f.stamp).unwrap_or(0.0),
-        "map": { "width": grid.width(), "height": grid.height(), "resolution": cfg.mapper.resolution },
-    });
+    let report = CloudRunReport {
+        input: dir.display().to_string(),
+        frames: run.stats.len(),
+        registered: run.stats.iter().filter(|s| s.registered).count(),
+        keyframes: run.stats.last().map(|s| s.keyframes),
+        mean_points: MeanPoints {
+            raw: mean(&|s| s.raw_points as f64),
+            cropped: mean(&|s| s.cropped_points as f64),
+            voxelised: mean(&|s| s.filtered_points as f64),
+        },
+        mean_odometry_ms: mean(&|s| s.seconds * 1e3),
+        processing_s: run.seconds,
+        duration_s: run.frames.last().map(|f| f.stamp).unwrap_or(0.0)
+            - run.frames.first().map(|f| f.stamp).unwrap_or(0.0),
+        map: MapSize {
+            width: grid.width(),
+            height: grid.height(),
+            resolution: cfg.mapper.resolution,
+        },
+        ground_truth: None,
+    };
     let p = out.join("report.json");
     let text = serde_json::to_string_pretty(&report).map_err(|e| oerr(&p, &e))?;
     write_atomic(&p, text.as_bytes()).map_err(|e| oerr(&p, &e))?;
     Ok((grid, time))
+}
+
+/// `report.json` of a cloud run.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct CloudRunReport {
+    pub input: String,
+    pub frames: usize,
+    pub registered: usize,
+    pub keyframes: Option<usize>,
+    pub mean_points: MeanPoints,
+    pub mean_odometry_ms: f64,
+    pub processing_s: f64,
+    pub duration_s: f64,
+    pub map: MapSize,
+    /// Scores against the truth, added by `ganslam map --reference/--truth`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub ground_truth: Option<crate::scan_run::GroundTruth>,
+}
+
+/// Mean points per cloud through the filters.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct MeanPoints {
+    pub raw: f64,
+    pub cropped: f64,
+    pub voxelised: f64,
+}
+
+/// The map's size in cells and its resolution (m).
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct MapSize {
+    pub width: usize,
+    pub height: usize,
+    pub resolution: f64,
 }

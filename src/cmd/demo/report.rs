@@ -157,47 +157,45 @@ pub(super) fn report_markdown(args: &Args, stages: &[Stage], total: f64) -> Stri
 
 /// The 3-D mapping stage's `report.json` (with its ground-truth scores) as tables.
 fn map3d_summary(path: &Path) -> Option<String> {
-    let v: serde_json::Value = serde_json::from_slice(&std::fs::read(path).ok()?).ok()?;
+    let r: slam::lidar3d::pipeline::CloudRunReport =
+        serde_json::from_slice(&std::fs::read(path).ok()?).ok()?;
     let mut md = String::from("| quantity | value |\n|---|---|\n");
-    let p = &v["mean_points"];
-    let _ = writeln!(md, "| clouds | {} |", v["frames"].as_u64()?);
+    let p = &r.mean_points;
+    let _ = writeln!(md, "| clouds | {} |", r.frames);
     let _ = writeln!(
         md,
         "| points per cloud: raw → cropped → voxelised (0.25 m) | {:.0} → {:.0} → {:.0} |",
-        p["raw"].as_f64()?,
-        p["cropped"].as_f64()?,
-        p["voxelised"].as_f64()?
+        p.raw, p.cropped, p.voxelised
     );
-    let _ = writeln!(md, "| keyframes | {} |", v["keyframes"].as_u64()?);
+    if let Some(k) = r.keyframes {
+        let _ = writeln!(md, "| keyframes | {k} |");
+    }
     let _ = writeln!(
         md,
         "| odometry per cloud (ms, this build and machine) | {:.1} |",
-        v["mean_odometry_ms"].as_f64()?
+        r.mean_odometry_ms
     );
-    let gt = &v["ground_truth"];
-    if let Some(a) = gt.get("ate") {
-        let _ = writeln!(
-            md,
-            "| ATE after SE(2) alignment (m), rmse / max | {:.3} / {:.3} |",
-            a["rmse"].as_f64()?,
-            a["max"].as_f64()?
-        );
-        let _ = writeln!(
-            md,
-            "| heading error rmse (°) | {:.2} |",
-            a["rot_rmse_deg"].as_f64()?
-        );
-    }
-    if let Some(t) = gt.get("truth") {
+    let Some(gt) = &r.ground_truth else {
+        return Some(md);
+    };
+    let _ = writeln!(
+        md,
+        "| ATE after SE(2) alignment (m), rmse / max | {:.3} / {:.3} |",
+        gt.ate.rmse, gt.ate.max
+    );
+    let _ = writeln!(
+        md,
+        "| heading error rmse (°) | {:.2} |",
+        gt.ate.rot_rmse_deg
+    );
+    if let Some(t) = &gt.truth {
         md.push_str("\n| map vs the plan | occupied IoU | free IoU | wall F1 (1 cell) |\n|---|---|---|---|\n");
-        for (key, label) in [("raw", "3-D front end"), ("clean", "cleaned")] {
-            if let Some(m) = t.get(key) {
+        for (m, label) in [(&t.raw, "3-D front end"), (&t.clean, "cleaned")] {
+            if let Some(m) = m {
                 let _ = writeln!(
                     md,
                     "| {label} | {:.3} | {:.3} | {:.3} |",
-                    m["occupied_iou"].as_f64()?,
-                    m["free_iou"].as_f64()?,
-                    m["wall_f1"].as_f64()?
+                    m.occupied_iou, m.free_iou, m.wall_f1
                 );
             }
         }
@@ -207,16 +205,14 @@ fn map3d_summary(path: &Path) -> Option<String> {
 
 /// `eval-agent --out` JSON as a table.
 fn explore_summary(path: &Path) -> Option<String> {
-    let v: serde_json::Value = serde_json::from_slice(&std::fs::read(path).ok()?).ok()?;
+    let scores: Vec<agent::eval::PolicyScore> =
+        serde_json::from_slice(&std::fs::read(path).ok()?).ok()?;
     let mut t = String::from("| policy | episodes | coverage mean ± std |\n|---|---:|---|\n");
-    for p in v.as_array()? {
+    for p in &scores {
         let _ = writeln!(
             t,
             "| {} | {} | {:.3} ± {:.3} |",
-            p["policy"].as_str()?,
-            p["episodes"].as_u64()?,
-            p["mean"].as_f64()?,
-            p["std"].as_f64()?
+            p.policy, p.episodes, p.mean, p.std
         );
     }
     Some(t)
