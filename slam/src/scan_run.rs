@@ -12,7 +12,7 @@ use serde::{Deserialize, Serialize};
 use crate::cleaning::{BackgroundCleaner, Snapshot};
 use crate::recording::RecordingError;
 use crate::recording::mcap_out::McapRun;
-use crate::{LaserScan, Mapper2d, MapperConfig, MapperStats, OdometryNoise, Trajectory};
+use crate::{LaserScan, Mapper2d, MapperConfig, OdometryNoise, Trajectory};
 
 #[derive(Debug, thiserror::Error)]
 pub enum ScanRunError {
@@ -30,6 +30,15 @@ pub struct OutputError {
     pub msg: String,
 }
 
+impl OutputError {
+    pub fn new(path: &Path, e: &dyn std::fmt::Display) -> OutputError {
+        OutputError {
+            path: path.to_path_buf(),
+            msg: e.to_string(),
+        }
+    }
+}
+
 /// What watches a run beside the mapper.
 pub struct Watchers<'a> {
     /// Offered the map every `clean_every` nodes (0: never during the run).
@@ -43,8 +52,8 @@ pub struct Watchers<'a> {
 
 /// A finished run.
 pub struct ScanRun {
+    /// The finished mapper (its `stats()` are the run's counters).
     pub mapper: Mapper2d,
-    pub stats: MapperStats,
     /// Seconds of mapping (the scans fed and the final optimisation).
     pub seconds: f64,
     /// Seconds the scans' stamps span.
@@ -85,26 +94,31 @@ pub fn map_scans(
             c.offer(snapshot(&mapper));
         }
     }
-    let stats = mapper.finish();
+    mapper.finish();
     Ok(ScanRun {
         mapper,
-        stats,
         seconds: t0.elapsed().as_secs_f64(),
         log_seconds,
     })
 }
 
-/// The map and its time channel (when each cell was first observed, by node order).
-pub fn snapshot(mapper: &Mapper2d) -> Snapshot {
+/// The mapper's map and its time channel (when each cell was first observed, by node order).
+fn map_and_time(mapper: &Mapper2d) -> (TrinaryGrid, ProbGrid) {
     let lo = mapper.render();
     (
         lo.to_trinary(&mapper.config().thresholds()),
-        Some(lo.first_seen()),
+        lo.first_seen(),
     )
 }
 
+/// What the background cleaner is offered: the map and its time channel.
+fn snapshot(mapper: &Mapper2d) -> Snapshot {
+    let (grid, time) = map_and_time(mapper);
+    (grid, Some(time))
+}
+
 /// The mapper's current trinary map.
-pub fn trinary(mapper: &Mapper2d) -> TrinaryGrid {
+fn trinary(mapper: &Mapper2d) -> TrinaryGrid {
     mapper.render().to_trinary(&mapper.config().thresholds())
 }
 
@@ -134,14 +148,9 @@ pub fn write_map_files(
     mapper: &Mapper2d,
     out: &Path,
 ) -> Result<(TrinaryGrid, ProbGrid), OutputError> {
-    let err = |path: &Path, e: &dyn std::fmt::Display| OutputError {
-        path: path.to_path_buf(),
-        msg: e.to_string(),
-    };
+    let err = OutputError::new;
     std::fs::create_dir_all(out).map_err(|e| err(out, &e))?;
-    let lo = mapper.render();
-    let grid = lo.to_trinary(&mapper.config().thresholds());
-    let time = lo.first_seen();
+    let (grid, time) = map_and_time(mapper);
     let traj = mapper.trajectory();
     let p = out.join("map.yaml");
     save_map(&p, &grid, &SaveOptions::default()).map_err(|e| err(&p, &e))?;
@@ -196,13 +205,14 @@ pub struct ScanRunReport {
 impl ScanRunReport {
     /// The run's own figures; `log` names the input.
     pub fn new(run: &ScanRun, log: &Path) -> ScanRunReport {
+        let stats = run.mapper.stats();
         ScanRunReport {
             log: log.display().to_string(),
-            scans: run.stats.scans_seen,
-            nodes: run.stats.nodes,
-            submaps: run.stats.submaps,
-            loop_searches: run.stats.loop_searches,
-            loop_constraints: run.stats.loop_constraints,
+            scans: stats.scans_seen,
+            nodes: stats.nodes,
+            submaps: stats.submaps,
+            loop_searches: stats.loop_searches,
+            loop_constraints: stats.loop_constraints,
             log_duration_s: run.log_seconds,
             processing_s: run.seconds,
             realtime_factor: run.log_seconds / run.seconds.max(1e-9),

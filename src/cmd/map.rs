@@ -347,7 +347,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     };
     let run = scan_run::map_scans(&scans, &cfg, watchers, &mut || pb.inc(1))?;
     pb.finish_and_clear();
-    let (stats, map_s) = (run.stats, run.seconds);
+    let (stats, map_s) = (run.mapper.stats(), run.seconds);
 
     let (grid, time) = scan_run::write_outputs(&run, &args.out)?;
     let traj = run.mapper.trajectory();

@@ -13,6 +13,7 @@ use super::config::Lidar3dConfig;
 use super::io::{CloudError, Frame, list_sequence, read_cloud};
 use super::odometry::{FrameStats, Odometry, OdometryError};
 use super::scan2d::{cloud_to_scan, level_rotation, project_pose};
+use crate::scan_run::{GroundTruth, OutputError, write_map_files};
 use crate::{LaserScan, Mapper2d, MapperConfig};
 
 /// The preset file: `{"comment": …, "lidar3d": {…}, "mapper": {…}}`, each section optional
@@ -36,8 +37,8 @@ pub enum PipelineError {
         path: PathBuf,
         source: OdometryError,
     },
-    #[error("writing {path}: {msg}")]
-    Output { path: PathBuf, msg: String },
+    #[error(transparent)]
+    Output(#[from] OutputError),
 }
 
 impl CloudMapConfig {
@@ -206,15 +207,8 @@ pub fn write_outputs(
     dir: &Path,
     out: &Path,
 ) -> Result<(TrinaryGrid, ProbGrid), PipelineError> {
-    let oerr = |path: &Path, e: &dyn std::fmt::Display| PipelineError::Output {
-        path: path.to_path_buf(),
-        msg: e.to_string(),
-    };
-    let (grid, time) =
-        crate::scan_run::write_map_files(&run.mapper, out).map_err(|e| PipelineError::Output {
-            path: e.path,
-            msg: e.msg,
-        })?;
+    let oerr = OutputError::new;
+    let (grid, time) = write_map_files(&run.mapper, out)?;
     let p = out.join("odometry3d.tum");
     write_atomic(&p, tum_3d(&run.frames, &run.poses).as_bytes()).map_err(|e| oerr(&p, &e))?;
     let n = run.stats.len().max(1) as f64;
@@ -260,7 +254,7 @@ pub struct CloudRunReport {
     pub map: MapSize,
     /// Scores against the truth, added by `ganslam map --reference/--truth`.
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub ground_truth: Option<crate::scan_run::GroundTruth>,
+    pub ground_truth: Option<GroundTruth>,
 }
 
 /// Mean points per cloud through the filters.
