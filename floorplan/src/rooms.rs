@@ -7,7 +7,7 @@
 //! grow back over the free space breadth first, and free space reached by no room becomes a room
 //! of its own when large enough. Doors are the stretches where two rooms meet.
 
-use crate::walls::neighbours4;
+use ogm::regions::{components, neighbours4};
 
 /// Room segmentation parameters, in m².
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -197,7 +197,7 @@ fn leftover_rooms(
     let rest: Vec<bool> = (0..mask.len())
         .map(|i| mask[i] != 0 && room[i] == 0)
         .collect();
-    let (labels, sizes, _) = crate::walls::components(&rest, w, h);
+    let (labels, sizes, _) = components(&rest, w, h);
     let mut new_id = vec![0u32; sizes.len()];
     for (l, &n) in sizes.iter().enumerate().skip(1) {
         if n >= min_cells.max(1) {

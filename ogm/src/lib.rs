@@ -8,6 +8,7 @@
 //!   with `NaN` for never observed.
 //! * [`LogOddsGrid`]: log-odds fusion of rays (hit / miss / clamps), used by both simulator and mapper.
 //! * [`shared_data`]: the path of the optional real data used by tests and benchmarks.
+//! * [`regions`]: 4-neighbours and 4-connected components of masks.
 //! * [`align`]: similarity registration of a clean plan onto a map of the same building.
 //! * [`io`]: map_server PGM/PNG + YAML reading and writing; [`metrics`]: IoU, precision/recall,
 //!   boundary F1 and the floor-plan scorecard.
@@ -19,6 +20,7 @@ pub mod io;
 mod logodds;
 pub mod metrics;
 mod raycast;
+pub mod regions;
 pub mod shared_data;
 
 pub use cell::{Cell, Thresholds};

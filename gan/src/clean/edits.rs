@@ -3,6 +3,7 @@
 //! shadow fill (unknown pockets behind furniture). Grid operations only, no network.
 use std::collections::VecDeque;
 
+use ogm::regions::{components, neighbours4};
 use ogm::{Cell, TrinaryGrid};
 
 use crate::data::dilate_mask;
@@ -123,125 +124,84 @@ pub fn cut_leaks(grid: &TrinaryGrid, p: &LeakCut) -> TrinaryGrid {
     let open: Vec<bool> = (0..w * h)
         .map(|i| cells[i] == Cell::Free && !barrier[i])
         .collect();
-    let regions = Regions::label(&open, w, h);
-    let largest = regions.largest();
-    let cut: Vec<bool> = (0..regions.count())
-        .map(|k| Some(k) != largest && regions.wall_share(k, cells, &barrier) < p.min_wall_share)
+    let (labels, sizes, _) = components(&open, w, h);
+    // The largest region, the first of equals (label 0 is outside every region).
+    let largest = (1..sizes.len()).rev().max_by_key(|&k| sizes[k]);
+    let (walls, unknown) = rim_counts(&labels, sizes.len(), cells, &barrier, w, h);
+    let cut: Vec<bool> = (0..sizes.len())
+        .map(|k| k > 0 && Some(k) != largest && wall_share(walls[k], unknown[k]) < p.min_wall_share)
         .collect();
     if !cut.contains(&true) {
         return grid.clone();
     }
-    let owner = regions.grow_into(&|i| cells[i] == Cell::Free);
+    let owner = grow_into(&labels, &|i| cells[i] == Cell::Free, w, h);
     let mut out = grid.clone();
-    for (c, o) in out.data_mut().iter_mut().zip(&owner) {
-        if o.is_some_and(|k| cut[k]) {
+    for (c, &o) in out.data_mut().iter_mut().zip(&owner) {
+        if cut[o as usize] {
             *c = Cell::Unknown;
         }
     }
     out
 }
 
-/// 4-connected regions of a mask: each cell's region index, and the cells of each region.
-struct Regions {
+/// Per region label, the cells on its 4-neighbour rim (each counted once) inside the grown
+/// walls, and those outside them that are unknown. A rim cell is in no region (4-adjacent
+/// region cells are one region), so one pass over the unlabelled cells finds every rim.
+fn rim_counts(
+    labels: &[u32],
+    regions: usize,
+    cells: &[Cell],
+    barrier: &[bool],
     w: usize,
     h: usize,
-    of_cell: Vec<Option<usize>>,
-    members: Vec<Vec<usize>>,
-}
-
-impl Regions {
-    fn label(mask: &[bool], w: usize, h: usize) -> Regions {
-        let mut of_cell = vec![None; w * h];
-        let mut members = Vec::new();
-        let mut stack = Vec::new();
-        for start in 0..w * h {
-            if !mask[start] || of_cell[start].is_some() {
+) -> (Vec<usize>, Vec<usize>) {
+    let (mut walls, mut unknown) = (vec![0usize; regions], vec![0usize; regions]);
+    for j in (0..labels.len()).filter(|&j| labels[j] == 0) {
+        let mut seen = [0u32; 4];
+        for (n, i) in neighbours4(j % w, j / w, w, h)
+            .into_iter()
+            .flatten()
+            .enumerate()
+        {
+            let k = labels[i];
+            if k == 0 || seen[..n].contains(&k) {
                 continue;
             }
-            let k = members.len();
-            let mut cells = Vec::new();
-            of_cell[start] = Some(k);
-            stack.push(start);
-            while let Some(i) = stack.pop() {
-                cells.push(i);
-                for j in neighbours4(i, w, h) {
-                    if mask[j] && of_cell[j].is_none() {
-                        of_cell[j] = Some(k);
-                        stack.push(j);
-                    }
-                }
-            }
-            members.push(cells);
-        }
-        Regions {
-            w,
-            h,
-            of_cell,
-            members,
-        }
-    }
-
-    fn count(&self) -> usize {
-        self.members.len()
-    }
-
-    /// The region with the most cells (the first of equals).
-    fn largest(&self) -> Option<usize> {
-        (0..self.count())
-            .rev()
-            .max_by_key(|&k| self.members[k].len())
-    }
-
-    /// Of the cells 4-adjacent to region `k` (each counted once), the share inside the grown
-    /// walls among those that are walls or unknown; 1 when it touches neither.
-    fn wall_share(&self, k: usize, cells: &[Cell], barrier: &[bool]) -> f64 {
-        let mut rim: Vec<usize> = self.members[k]
-            .iter()
-            .flat_map(|&i| neighbours4(i, self.w, self.h))
-            .filter(|&j| self.of_cell[j] != Some(k))
-            .collect();
-        rim.sort_unstable();
-        rim.dedup();
-        let walls = rim.iter().filter(|&&j| barrier[j]).count();
-        let unknown = rim
-            .iter()
-            .filter(|&&j| !barrier[j] && cells[j] == Cell::Unknown)
-            .count();
-        if walls + unknown == 0 {
-            1.0
-        } else {
-            walls as f64 / (walls + unknown) as f64
-        }
-    }
-
-    /// Each region grown breadth-first through the cells that pass `passable`: every cell the
-    /// growth reaches belongs to the region that reached it first.
-    fn grow_into(&self, passable: &dyn Fn(usize) -> bool) -> Vec<Option<usize>> {
-        let mut owner = self.of_cell.clone();
-        let mut queue: VecDeque<usize> = (0..owner.len()).filter(|&i| owner[i].is_some()).collect();
-        while let Some(i) = queue.pop_front() {
-            for j in neighbours4(i, self.w, self.h) {
-                if owner[j].is_none() && passable(j) {
-                    owner[j] = owner[i];
-                    queue.push_back(j);
-                }
+            seen[n] = k;
+            if barrier[j] {
+                walls[k as usize] += 1;
+            } else if cells[j] == Cell::Unknown {
+                unknown[k as usize] += 1;
             }
         }
-        owner
+    }
+    (walls, unknown)
+}
+
+/// The share of walls in a rim of `walls` wall and `unknown` unknown cells; 1 when it has
+/// neither.
+fn wall_share(walls: usize, unknown: usize) -> f64 {
+    if walls + unknown == 0 {
+        1.0
+    } else {
+        walls as f64 / (walls + unknown) as f64
     }
 }
 
-/// The 4-neighbours of cell `i` inside a `w` × `h` grid.
-fn neighbours4(i: usize, w: usize, h: usize) -> impl Iterator<Item = usize> {
-    let (x, y) = (i % w, i / w);
-    [
-        (x > 0).then(|| i - 1),
-        (x + 1 < w).then(|| i + 1),
-        (y > 0).then(|| i - w),
-        (y + 1 < h).then(|| i + w),
-    ]
-    .into_iter()
-    .flatten()
+/// Each region of `labels` grown breadth-first through the cells that pass `passable`: every
+/// cell the growth reaches takes the label of the region that reached it first (0: none).
+fn grow_into(labels: &[u32], passable: &dyn Fn(usize) -> bool, w: usize, h: usize) -> Vec<u32> {
+    let mut owner = labels.to_vec();
+    let mut queue: VecDeque<usize> = (0..owner.len()).filter(|&i| owner[i] > 0).collect();
+    while let Some(i) = queue.pop_front() {
+        for j in neighbours4(i % w, i / w, w, h).into_iter().flatten() {
+            if owner[j] == 0 && passable(j) {
+                owner[j] = owner[i];
+                queue.push_back(j);
+            }
+        }
+    }
+    owner
 }
 
 #[cfg(test)]
