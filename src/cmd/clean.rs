@@ -96,33 +96,36 @@ impl CleanFlags {
 
 /// `--fill-holes`: an area in m², 0 to 10,000.
 fn fill_area(s: &str) -> Result<f64, String> {
-    let v: f64 = s.parse().map_err(|e| format!("{s:?}: {e}"))?;
-    if !(0.0..=10_000.0).contains(&v) {
-        return Err(format!("{v} m²: expected 0 (off) to 10000"));
-    }
-    Ok(v)
+    number_within(s, 0.0..=10_000.0, " m²", "0 (off) to 10000")
 }
 
 /// `--cut-leaks`: a share from 0 (off) to 1.
 fn wall_share(s: &str) -> Result<f64, String> {
-    let v: f64 = s.parse().map_err(|e| format!("{s:?}: {e}"))?;
-    if !(0.0..=1.0).contains(&v) {
-        return Err(format!(
-            "{v}: expected a share of the rim from 0 (off) to 1"
-        ));
-    }
-    Ok(v)
+    number_within(s, 0.0..=1.0, "", "a share of the rim from 0 (off) to 1")
 }
 
 /// `--overlap`: a fraction of the tile side in [0, 0.9] (1 would never advance a tile).
 fn overlap_fraction(s: &str) -> Result<f64, String> {
+    number_within(
+        s,
+        0.0..=0.9,
+        "",
+        "a fraction of the tile side from 0 to 0.9",
+    )
+}
+
+/// A number in `range`, else "`v``unit`: expected `expected`" (NaN is outside every range).
+fn number_within(
+    s: &str,
+    range: std::ops::RangeInclusive<f64>,
+    unit: &str,
+    expected: &str,
+) -> Result<f64, String> {
     let v: f64 = s.parse().map_err(|e| format!("{s:?}: {e}"))?;
-    if (0.0..=0.9).contains(&v) {
+    if range.contains(&v) {
         Ok(v)
     } else {
-        Err(format!(
-            "{v}: expected a fraction of the tile side from 0 to 0.9"
-        ))
+        Err(format!("{v}{unit}: expected {expected}"))
     }
 }
 
