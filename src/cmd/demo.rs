@@ -23,6 +23,9 @@ use clap::FromArgMatches;
 mod report;
 use report::report_markdown;
 
+/// Held-out bundled plans the scorecard stage generates its error sets from.
+const SCORECARD_PLANS: usize = 2;
+
 #[derive(clap::Args)]
 pub struct Args {
     /// Output folder (created; an existing demo folder's stage folders are overwritten, any
@@ -273,7 +276,8 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     }
 
     // 4b. The scorecard per error set: each single-error preset and the two headline sets
-    // generated from two held-out bundled plans, the shipped generator scored on each.
+    // generated from held-out bundled plans, the shipped generator scored on each.
+    let scorecard_plans = SCORECARD_PLANS.to_string();
     run_labelled_stage(
         &mut stages,
         "scorecard",
@@ -284,7 +288,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             &"--input",
             &args.plans,
             &"--limit",
-            &"2",
+            &scorecard_plans,
             &"--model",
             &args.model,
             &"--work",

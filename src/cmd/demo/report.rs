@@ -92,9 +92,10 @@ pub(super) fn report_markdown(args: &Args, stages: &[Stage], total: f64) -> Stri
     let _ = writeln!(
         md,
         "Each of the scorecard's sets (one SLAM error alone, or all, or none of the pose errors) \
-         generated from two held-out bundled plans, 24 windows a set, and cleaned by the shipped \
-         generator; a small sample of what `docs/benchmarks/cleaning.md` measures on 240 \
-         windows a set.\n"
+         generated from {} held-out bundled plans (`n`: windows a set) and cleaned by the \
+         shipped generator; a small sample of what `docs/benchmarks/cleaning.md` measures on \
+         240 windows a set.\n",
+        super::SCORECARD_PLANS
     );
     if let Some(body) = embed_markdown(&out.join("scorecard/cleaning.md"), "scorecard") {
         let _ = writeln!(md, "{body}");
